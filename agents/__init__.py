@@ -1,0 +1,1 @@
+"""Agents for annav-gym: the paper's adaptive controller, its ablations and RL policies."""

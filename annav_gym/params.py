@@ -1,0 +1,371 @@
+"""Physical parameters of the differential-drive robot, in SI units.
+
+Every quantity lives in a frozen dataclass that validates itself at construction, so a
+typo or an impossible value fails loudly (``ValueError`` naming the field, the value and
+what is allowed) instead of producing NaNs later.
+
+The robot is the one the paper drives with two DC motors ``u = [U_l, U_r]``: a
+differential drive with two motorised wheels on one axle and a passive swivel caster.
+Body frame: x forward, y to the left, origin at the axle midpoint (the point whose pose
+``q = [x, y, theta]`` the tracking controller regulates).
+
+The default preset, :func:`pioneer_like`, is representative of the Pioneer 3-DX class of
+research robots (MobileRobots/Adept *Pioneer 3 Operations Manual*, 2006: 9 kg, 195 mm
+wheels, 12 V lead-acid supply, about 1.2 m/s top speed, rear caster), with DC-motor
+constants typical of the 12 V permanent-magnet gearmotors such robots use (Pittman
+GM9236 series datasheet class: R ~ 0.7 ohm, L ~ 0.7 mH, Kt = Ke ~ 0.023 N m/A). These are
+class-representative values, not a calibrated identification of one unit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+
+GRAVITY = 9.81
+"""Standard gravity [m/s^2]."""
+
+
+def _check(
+    owner: object, name: str, low: float, high: float = math.inf, *, low_open: bool = True
+) -> None:
+    """Raise ``ValueError`` unless ``owner.name`` is finite and inside the range."""
+    value = getattr(owner, name)
+    ok = isinstance(value, (int, float)) and math.isfinite(value)
+    if ok:
+        ok = (value > low if low_open else value >= low) and value <= high
+    if not ok:
+        bracket = "(" if low_open else "["
+        raise ValueError(
+            f"{type(owner).__name__}.{name} must be a finite number in "
+            f"{bracket}{low}, {high}], got {value!r}"
+        )
+
+
+@dataclass(frozen=True)
+class ChassisParams:
+    """Rigid chassis (everything but the wheels and rotors).
+
+    Attributes:
+        mass_kg: Chassis mass including battery and payload [kg].
+        yaw_inertia_kgm2: Yaw moment of inertia about the centre of mass [kg m^2].
+        length_m: Footprint length along x (collision box) [m].
+        width_m: Footprint width along y (collision box) [m].
+        com_offset_m: Centre of mass position along x from the axle midpoint [m]
+            (negative: behind the axle, towards the caster).
+        caster_offset_m: Caster contact position along x from the axle midpoint [m].
+        caster_rolling_resistance: Rolling-resistance coefficient of the caster [-].
+        footprint_offset_m: Footprint centre along x from the axle midpoint [m].
+    """
+
+    mass_kg: float = 9.0
+    yaw_inertia_kgm2: float = 0.25
+    length_m: float = 0.44
+    width_m: float = 0.38
+    com_offset_m: float = -0.04
+    caster_offset_m: float = -0.20
+    caster_rolling_resistance: float = 0.02
+    footprint_offset_m: float = -0.05
+
+    def __post_init__(self) -> None:
+        for name in ("mass_kg", "yaw_inertia_kgm2", "length_m", "width_m"):
+            _check(self, name, 0.0)
+        _check(self, "com_offset_m", -self.length_m, self.length_m, low_open=False)
+        _check(self, "caster_offset_m", -self.length_m, self.length_m, low_open=False)
+        _check(self, "caster_rolling_resistance", 0.0, 1.0, low_open=False)
+        _check(self, "footprint_offset_m", -self.length_m, self.length_m, low_open=False)
+        if self.caster_offset_m == 0.0:
+            raise ValueError("ChassisParams.caster_offset_m must be non-zero, got 0.0")
+        share = self.com_offset_m / self.caster_offset_m
+        if not 0.0 <= share < 1.0:
+            raise ValueError(
+                "ChassisParams.com_offset_m must lie between the axle and the caster "
+                f"(com_offset_m / caster_offset_m in [0, 1)), got com_offset_m="
+                f"{self.com_offset_m!r} with caster_offset_m={self.caster_offset_m!r}"
+            )
+
+
+@dataclass(frozen=True)
+class WheelParams:
+    """Drive wheels (both identical).
+
+    Attributes:
+        radius_m: Wheel radius [m].
+        track_m: Distance between the two wheel contact points [m].
+        inertia_kgm2: Spin inertia of one wheel about its axle [kg m^2] (the reflected
+            rotor inertia is added from :class:`MotorParams`).
+        friction_coefficient: Tyre-ground Coulomb friction coefficient mu [-].
+        rolling_resistance: Rolling-resistance coefficient C_rr [-] (resisting force
+            C_rr * N at the contact).
+    """
+
+    radius_m: float = 0.0975
+    track_m: float = 0.33
+    inertia_kgm2: float = 2.4e-3
+    friction_coefficient: float = 0.8
+    rolling_resistance: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("radius_m", "track_m", "inertia_kgm2"):
+            _check(self, name, 0.0)
+        _check(self, "friction_coefficient", 0.0, 5.0)
+        _check(self, "rolling_resistance", 0.0, 1.0, low_open=False)
+
+
+@dataclass(frozen=True)
+class MotorParams:
+    """Permanent-magnet DC gearmotor driving one wheel (both identical).
+
+    Armature: ``L di/dt = U - R i - Ke G omega_wheel``; torque at the wheel:
+    ``eta_g G Kt i - b omega_wheel - tau_c sign(omega_wheel)``.
+
+    Attributes:
+        resistance_ohm: Armature resistance R [ohm].
+        inductance_h: Armature inductance L [H].
+        torque_constant_nm_per_a: Torque constant Kt [N m/A].
+        back_emf_v_s_per_rad: Back-EMF constant Ke [V s/rad] (equals Kt in SI).
+        gear_ratio: Motor turns per wheel turn G [-].
+        gear_efficiency: Gearbox efficiency eta_g in (0, 1] [-].
+        rotor_inertia_kgm2: Rotor inertia on the motor shaft [kg m^2].
+        viscous_friction_nms: Viscous friction at the wheel shaft b [N m s/rad].
+        coulomb_friction_nm: Coulomb (bearing and brush) friction at the wheel [N m].
+        voltage_max_v: Supply voltage limit V_max; commands saturate at +/- V_max [V].
+    """
+
+    resistance_ohm: float = 0.71
+    inductance_h: float = 0.66e-3
+    torque_constant_nm_per_a: float = 0.0229
+    back_emf_v_s_per_rad: float = 0.0229
+    gear_ratio: float = 38.3
+    gear_efficiency: float = 0.8
+    rotor_inertia_kgm2: float = 7.1e-6
+    viscous_friction_nms: float = 0.015
+    coulomb_friction_nm: float = 0.05
+    voltage_max_v: float = 12.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "resistance_ohm",
+            "torque_constant_nm_per_a",
+            "back_emf_v_s_per_rad",
+            "gear_ratio",
+            "voltage_max_v",
+        ):
+            _check(self, name, 0.0)
+        _check(self, "gear_efficiency", 0.0, 1.0)
+        for name in (
+            "inductance_h",
+            "rotor_inertia_kgm2",
+            "viscous_friction_nms",
+            "coulomb_friction_nm",
+        ):
+            _check(self, name, 0.0, low_open=False)
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """A whole robot: chassis, wheels and motors.
+
+    Attributes:
+        chassis: Chassis parameters.
+        wheel: Wheel parameters.
+        motor: Motor parameters (one per wheel, identical).
+        name: Human-readable preset name.
+    """
+
+    chassis: ChassisParams = field(default_factory=ChassisParams)
+    wheel: WheelParams = field(default_factory=WheelParams)
+    motor: MotorParams = field(default_factory=MotorParams)
+    name: str = "pioneer_like"
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def wheel_inertia_total_kgm2(self) -> float:
+        """Wheel plus reflected rotor inertia at the wheel shaft, J_w + G^2 J_r [kg m^2]."""
+        m = self.motor
+        return self.wheel.inertia_kgm2 + m.gear_ratio**2 * m.rotor_inertia_kgm2
+
+    @property
+    def caster_load_n(self) -> float:
+        """Static normal load on the caster [N] (moment balance about the axle)."""
+        c = self.chassis
+        return c.mass_kg * GRAVITY * c.com_offset_m / c.caster_offset_m
+
+    @property
+    def wheel_load_n(self) -> float:
+        """Static normal load on each drive wheel [N]."""
+        return 0.5 * (self.chassis.mass_kg * GRAVITY - self.caster_load_n)
+
+    @property
+    def back_emf_damping_nms(self) -> float:
+        """Wheel-shaft damping from back-EMF, eta_g G^2 Kt Ke / R [N m s/rad]."""
+        m = self.motor
+        return (
+            m.gear_efficiency
+            * m.gear_ratio**2
+            * m.torque_constant_nm_per_a
+            * m.back_emf_v_s_per_rad
+            / m.resistance_ohm
+        )
+
+    @property
+    def resisting_torque_nm(self) -> float:
+        """Constant resisting torque per wheel in straight driving [N m].
+
+        Coulomb friction plus the wheel's rolling resistance plus half the caster's
+        rolling drag, all referred to the wheel shaft.
+        """
+        r = self.wheel.radius_m
+        caster_drag = self.chassis.caster_rolling_resistance * self.caster_load_n
+        return (
+            self.motor.coulomb_friction_nm
+            + self.wheel.rolling_resistance * self.wheel_load_n * r
+            + 0.5 * caster_drag * r
+        )
+
+    def steady_state_wheel_speed(self, voltage_v: float) -> float:
+        """Analytic steady-state wheel speed for equal voltages on both motors [rad/s].
+
+        At steady state ``di/dt = 0`` and the wheel torque balances the losses:
+        ``eta G Kt (U - Ke G w)/R = b w + tau_res``, so
+        ``w = (eta G Kt U / R - tau_res) / (eta G^2 Kt Ke / R + b)`` for ``U > 0``
+        (zero if the stall torque does not overcome ``tau_res``; odd in ``U``).
+
+        Args:
+            voltage_v: Motor voltage, clipped to +/- V_max [V].
+        """
+        m = self.motor
+        u = max(-m.voltage_max_v, min(m.voltage_max_v, voltage_v))
+        drive = m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a * abs(u)
+        drive /= m.resistance_ohm
+        net = max(0.0, drive - self.resisting_torque_nm)
+        speed = net / (self.back_emf_damping_nms + m.viscous_friction_nms)
+        return math.copysign(speed, u)
+
+    def steady_state_speed(self, voltage_v: float) -> float:
+        """Analytic steady-state forward speed for equal voltages [m/s]."""
+        return self.wheel.radius_m * self.steady_state_wheel_speed(voltage_v)
+
+    @property
+    def top_speed_mps(self) -> float:
+        """Steady-state forward speed at +V_max on both motors [m/s]."""
+        return self.steady_state_speed(self.motor.voltage_max_v)
+
+    @property
+    def mechanical_time_constant_s(self) -> float:
+        """Time constant of the forward-speed response to a voltage step [s].
+
+        Straight driving with rolling wheels: each wheel carries half the chassis mass,
+        ``J_eq = J_w + G^2 J_r + (m/2) r^2``, damped by back-EMF and viscous friction:
+        ``tau = J_eq / (eta G^2 Kt Ke / R + b)``. The electrical lag ``L/R`` is neglected
+        here (it is much shorter; see :attr:`electrical_time_constant_s`).
+        """
+        r = self.wheel.radius_m
+        j_eq = self.wheel_inertia_total_kgm2 + 0.5 * self.chassis.mass_kg * r**2
+        return j_eq / (self.back_emf_damping_nms + self.motor.viscous_friction_nms)
+
+    @property
+    def electrical_time_constant_s(self) -> float:
+        """Armature time constant L/R [s]."""
+        return self.motor.inductance_h / self.motor.resistance_ohm
+
+    @property
+    def max_traction_force_n(self) -> float:
+        """Friction-limited traction force of one wheel, mu N [N]."""
+        return self.wheel.friction_coefficient * self.wheel_load_n
+
+    def with_changes(
+        self,
+        *,
+        payload_kg: float = 0.0,
+        payload_inertia_kgm2: float = 0.0,
+        resistance_scale: float = 1.0,
+        torque_constant_scale: float = 1.0,
+        friction_scale: float = 1.0,
+    ) -> RobotParams:
+        """Return a perturbed copy (payload added at the centre of mass, motor wear, floor).
+
+        Args:
+            payload_kg: Extra mass at the centre of mass [kg] (may be negative, the result
+                must stay positive).
+            payload_inertia_kgm2: Extra yaw inertia [kg m^2]; by default the payload
+                scales the inertia with the mass.
+            resistance_scale: Factor on the armature resistance (motor wear: > 1).
+            torque_constant_scale: Factor on Kt and Ke together (demagnetisation: < 1).
+            friction_scale: Factor on the tyre-ground friction coefficient.
+        """
+        c = self.chassis
+        extra_inertia = payload_inertia_kgm2 or c.yaw_inertia_kgm2 * payload_kg / c.mass_kg
+        chassis = replace(
+            c, mass_kg=c.mass_kg + payload_kg, yaw_inertia_kgm2=c.yaw_inertia_kgm2 + extra_inertia
+        )
+        m = self.motor
+        motor = replace(
+            m,
+            resistance_ohm=m.resistance_ohm * resistance_scale,
+            torque_constant_nm_per_a=m.torque_constant_nm_per_a * torque_constant_scale,
+            back_emf_v_s_per_rad=m.back_emf_v_s_per_rad * torque_constant_scale,
+        )
+        wheel = replace(
+            self.wheel, friction_coefficient=self.wheel.friction_coefficient * friction_scale
+        )
+        return replace(self, chassis=chassis, motor=motor, wheel=wheel)
+
+    def describe(self) -> dict[str, float]:
+        """Flat dict of every parameter and the main derived quantities (for manifests)."""
+        out: dict[str, float] = {}
+        for part in (self.chassis, self.wheel, self.motor):
+            for f in fields(part):
+                out[f"{type(part).__name__}.{f.name}"] = getattr(part, f.name)
+        out["top_speed_mps"] = self.top_speed_mps
+        out["mechanical_time_constant_s"] = self.mechanical_time_constant_s
+        out["electrical_time_constant_s"] = self.electrical_time_constant_s
+        return out
+
+
+def pioneer_like() -> RobotParams:
+    """Pioneer 3-DX-class robot (9 kg, 195 mm wheels, 12 V); see the module docstring."""
+    return RobotParams()
+
+
+def small_lab_robot() -> RobotParams:
+    """A lighter 2.5 kg lab robot with 6 V motors (TurtleBot/e-puck-scale chassis, faster)."""
+    return RobotParams(
+        chassis=ChassisParams(
+            mass_kg=2.5,
+            yaw_inertia_kgm2=0.02,
+            length_m=0.22,
+            width_m=0.2,
+            com_offset_m=-0.02,
+            caster_offset_m=-0.08,
+            footprint_offset_m=-0.03,
+        ),
+        wheel=WheelParams(radius_m=0.035, track_m=0.16, inertia_kgm2=3e-5),
+        motor=MotorParams(
+            resistance_ohm=2.5,
+            inductance_h=1.0e-3,
+            torque_constant_nm_per_a=0.0072,
+            back_emf_v_s_per_rad=0.0072,
+            gear_ratio=30.0,
+            gear_efficiency=0.75,
+            rotor_inertia_kgm2=1.0e-6,
+            viscous_friction_nms=2e-4,
+            coulomb_friction_nm=2e-3,
+            voltage_max_v=6.0,
+        ),
+        name="small_lab_robot",
+    )
+
+
+PRESETS = {"pioneer_like": pioneer_like, "small_lab_robot": small_lab_robot}
+"""Named robot presets (name -> factory)."""
+
+
+def make_robot(name: str) -> RobotParams:
+    """Return the preset called ``name``; ``ValueError`` lists the valid names."""
+    try:
+        return PRESETS[name]()
+    except KeyError:
+        raise ValueError(
+            f"unknown robot preset {name!r}; valid presets: {sorted(PRESETS)}"
+        ) from None

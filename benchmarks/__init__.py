@@ -1,0 +1,1 @@
+"""annav-bench: the benchmark runner, scenario suite, metrics reports and performance suite."""

@@ -1,0 +1,126 @@
+"""Performance suite: steps per second of our envs and agents against peers in the same run.
+
+Run ``python -m benchmarks.perf [env|agent|all]`` or ``annav-bench perf``. Every number is
+the median over repetitions, and every speed is reported next to a peer measured in the
+same process (Gymnasium's Pendulum-v1 for the env), so the ratios transfer across machines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One timed quantity.
+
+    Attributes:
+        name: What was measured.
+        steps_per_s: Median steps per second over the repetitions.
+        spread: (min, max) steps per second over the repetitions.
+        note: Extra context (e.g. the ratio to a peer).
+    """
+
+    name: str
+    steps_per_s: float
+    spread: tuple[float, float]
+    note: str = ""
+
+
+def _time_steps(
+    step: Callable[[], None], n_steps: int, repeats: int
+) -> tuple[float, tuple[float, float]]:
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(n_steps):
+            step()
+        rates.append(n_steps / (time.perf_counter() - t0))
+    return statistics.median(rates), (min(rates), max(rates))
+
+
+def _env_stepper(env_id: str, seed: int, n_actions: int = 4096) -> Callable[[], None]:
+    """A closure stepping ``env_id`` with pre-drawn random actions, resetting when done."""
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(n_actions)]
+    state = {"k": 0}
+
+    def step() -> None:
+        k = state["k"] = (state["k"] + 1) % n_actions
+        _, _, terminated, truncated, _ = env.step(actions[k])
+        if terminated or truncated:
+            env.reset()
+
+    step()
+    return step
+
+
+def measure_env(n_steps: int = 20000, repeats: int = 5, seed: int = 0) -> list[Measurement]:
+    """Env steps/s of annav/Tracking-v0 and Pendulum-v1, interleaved, plus the ratios."""
+    import annav_gym  # noqa: F401  (registers the ids)
+
+    ours, peer = _env_stepper("annav/Tracking-v0", seed), _env_stepper("Pendulum-v1", seed)
+    ours_rates, peer_rates = [], []
+    for _ in range(repeats):  # interleave so both see the same machine load
+        ours_rates.append(_time_steps(ours, n_steps, 1)[0])
+        peer_rates.append(_time_steps(peer, n_steps, 1)[0])
+    o, p = statistics.median(ours_rates), statistics.median(peer_rates)
+    dt = gym.make("annav/Tracking-v0").unwrapped.control_dt  # type: ignore[attr-defined]
+    ratios = [a / b for a, b in zip(ours_rates, peer_rates, strict=True)]
+    return [
+        Measurement(
+            "annav/Tracking-v0 env.step",
+            o,
+            (min(ours_rates), max(ours_rates)),
+            f"{statistics.median(ratios):.2f}x Pendulum-v1; {o * dt:.0f}x real time",
+        ),
+        Measurement("Pendulum-v1 env.step", p, (min(peer_rates), max(peer_rates)), "peer"),
+    ]
+
+
+def format_table(rows: Sequence[Measurement]) -> str:
+    """Plain-text table of measurements."""
+    lines = [f"{'measurement':42s} {'steps/s':>12s} {'min..max':>21s}  note"]
+    for r in rows:
+        spread = f"{r.spread[0]:,.0f}..{r.spread[1]:,.0f}"
+        lines.append(f"{r.name:42s} {r.steps_per_s:12,.0f} {spread:>21s}  {r.note}")
+    return "\n".join(lines)
+
+
+SUITES: dict[str, Callable[[], list[Measurement]]] = {"env": measure_env}
+"""Named measurement groups of :func:`main`."""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry: ``python -m benchmarks.perf [suite ...]``."""
+    parser = argparse.ArgumentParser(prog="annav-bench perf", description=__doc__)
+    parser.add_argument(
+        "suites",
+        nargs="*",
+        default=["all"],
+        help=f"which measurements: {', '.join(SUITES)} or all (default)",
+    )
+    args = parser.parse_args(argv)
+    names = list(SUITES) if "all" in args.suites else args.suites
+    unknown = [n for n in names if n not in SUITES]
+    if unknown:
+        parser.error(f"unknown suite(s) {unknown}; valid: {sorted(SUITES)} or all")
+    rows: list[Measurement] = []
+    for name in names:
+        rows.extend(SUITES[name]())
+    np.set_printoptions(precision=3)
+    print(format_table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

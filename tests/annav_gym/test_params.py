@@ -1,0 +1,72 @@
+import math
+
+import pytest
+
+from annav_gym.params import (
+    ChassisParams,
+    MotorParams,
+    RobotParams,
+    WheelParams,
+    make_robot,
+    pioneer_like,
+    small_lab_robot,
+)
+
+
+@pytest.mark.parametrize("factory", [pioneer_like, small_lab_robot])
+def test_presets_are_fast_enough_for_the_references(factory):
+    p = factory()
+    assert p.top_speed_mps > 0.8  # references run at <= 0.6 m/s
+    assert 0.01 < p.mechanical_time_constant_s < 0.5
+    assert p.electrical_time_constant_s < 0.1 * p.mechanical_time_constant_s
+    assert p.wheel_load_n > 0 and p.caster_load_n >= 0
+    total = 2 * p.wheel_load_n + p.caster_load_n
+    assert total == pytest.approx(p.chassis.mass_kg * 9.81)
+
+
+def test_steady_state_speed_solves_the_torque_balance():
+    p = pioneer_like()
+    m = p.motor
+    u = 7.0
+    w = p.steady_state_wheel_speed(u)
+    current = (u - m.back_emf_v_s_per_rad * m.gear_ratio * w) / m.resistance_ohm
+    torque = m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a * current
+    assert torque == pytest.approx(m.viscous_friction_nms * w + p.resisting_torque_nm)
+    assert p.steady_state_wheel_speed(-u) == pytest.approx(-w)
+    assert p.steady_state_wheel_speed(1e-4) == 0.0  # below breakaway
+    assert p.steady_state_speed(100.0) == pytest.approx(p.top_speed_mps)  # clipped at V_max
+
+
+@pytest.mark.parametrize(
+    ("cls", "field", "value"),
+    [
+        (ChassisParams, "mass_kg", -1.0),
+        (ChassisParams, "yaw_inertia_kgm2", math.nan),
+        (WheelParams, "radius_m", 0.0),
+        (WheelParams, "friction_coefficient", math.inf),
+        (MotorParams, "resistance_ohm", -0.5),
+        (MotorParams, "gear_efficiency", 1.5),
+        (MotorParams, "voltage_max_v", 0.0),
+    ],
+)
+def test_invalid_values_name_the_field(cls, field, value):
+    with pytest.raises(ValueError, match=f"{cls.__name__}.{field}.*{value!r}"):
+        cls(**{field: value})
+
+
+def test_centre_of_mass_must_lie_over_the_support():
+    with pytest.raises(ValueError, match="com_offset_m"):
+        ChassisParams(com_offset_m=0.05, caster_offset_m=-0.2)
+
+
+def test_with_changes_and_unknown_preset():
+    p = pioneer_like().with_changes(payload_kg=9.0, resistance_scale=1.3, torque_constant_scale=0.8)
+    assert p.chassis.mass_kg == pytest.approx(18.0)
+    assert p.chassis.yaw_inertia_kgm2 == pytest.approx(0.5)
+    assert p.motor.resistance_ohm == pytest.approx(0.71 * 1.3)
+    assert p.motor.back_emf_v_s_per_rad == pytest.approx(0.0229 * 0.8)
+    with pytest.raises(ValueError, match="mass_kg"):
+        pioneer_like().with_changes(payload_kg=-20.0)
+    with pytest.raises(ValueError, match="pioneer_like"):
+        make_robot("nope")
+    assert isinstance(make_robot("small_lab_robot"), RobotParams)

@@ -1,0 +1,38 @@
+import subprocess
+import sys
+
+import pytest
+
+from annav_gym import __version__
+from benchmarks import cli, perf
+
+
+def test_version_and_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--version"])
+    assert exc.value.code == 0
+    assert __version__ in capsys.readouterr().out
+    assert cli.main([]) == 0
+    assert "perf" in capsys.readouterr().out
+
+
+def test_console_script_starts_without_torch():
+    code = (
+        "import sys; from benchmarks import cli; cli.build_parser(); "
+        "print('torch' in sys.modules, 'stable_baselines3' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
+    assert out.split() == ["False", "False"]
+
+
+def test_perf_rejects_unknown_suite():
+    with pytest.raises(SystemExit):
+        perf.main(["nope"])
+
+
+def test_perf_table_format():
+    rows = [perf.Measurement("x", 1234.0, (1000.0, 1500.0), "note")]
+    text = perf.format_table(rows)
+    assert "1,234" in text and "note" in text
