@@ -1,0 +1,269 @@
+"""A pymunk Space with N differential-drive robots and static walls.
+
+:class:`DiffDriveWorld` owns the Space, the per-robot wheel state and parameter rows,
+and steps everything with the batched kernel of :mod:`annav_gym.physics.core`. It knows
+nothing about Gymnasium: tests drive it with voltages and read poses directly.
+
+Robots never collide with each other (one shared, non-zero shape-filter group), only
+with walls; a wall contact sets the robot's ``collided`` flag.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+
+from annav_gym.params import RobotParams
+from annav_gym.physics import core
+
+ROBOT_COLLISION_TYPE = 1
+WALL_COLLISION_TYPE = 2
+_STATE_FIELDS = (
+    pb.BodyFields.ANGLE
+    | pb.BodyFields.POSITION
+    | pb.BodyFields.VELOCITY
+    | pb.BodyFields.ANGULAR_VELOCITY
+)
+_FORCE_FIELDS = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+
+
+@dataclass(frozen=True)
+class Wall:
+    """A static wall segment from ``a`` to ``b`` [m] with half-thickness ``radius_m``."""
+
+    a: tuple[float, float]
+    b: tuple[float, float]
+    radius_m: float = 0.02
+
+    def __post_init__(self) -> None:
+        values = (*self.a, *self.b, self.radius_m)
+        if not all(math.isfinite(v) for v in values) or self.radius_m < 0:
+            raise ValueError(f"Wall needs finite end points and radius_m >= 0, got {self!r}")
+
+
+def validate_substeps(control_dt: float, physics_dt: float) -> int:
+    """Number of physics substeps per control step; ``ValueError`` unless an integer.
+
+    Args:
+        control_dt: Control period [s].
+        physics_dt: Physics step [s].
+    """
+    for name, value in (("control_dt", control_dt), ("physics_dt", physics_dt)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive finite time in s, got {value!r}")
+    ratio = control_dt / physics_dt
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+        raise ValueError(
+            f"control_dt={control_dt!r} s must be an integer multiple of "
+            f"physics_dt={physics_dt!r} s (ratio {ratio:.6g})"
+        )
+    return n
+
+
+class DiffDriveWorld:
+    """N robots in one pymunk Space, stepped by the batched dynamics core.
+
+    Args:
+        robots: One :class:`RobotParams` per robot (or one, shared by ``n_robots``).
+        n_robots: Number of robots when ``robots`` is a single parameter set.
+        physics_dt: Physics substep [s].
+        walls: Static wall segments (shared by all robots).
+    """
+
+    def __init__(
+        self,
+        robots: RobotParams | Sequence[RobotParams],
+        n_robots: int = 1,
+        physics_dt: float = 0.005,
+        walls: Sequence[Wall] = (),
+    ) -> None:
+        if isinstance(robots, RobotParams):
+            if n_robots < 1:
+                raise ValueError(f"n_robots must be >= 1, got {n_robots!r}")
+            robots = [robots] * n_robots
+        if len(robots) < 1:
+            raise ValueError("robots must contain at least one RobotParams")
+        validate_substeps(physics_dt, physics_dt)
+        self.physics_dt = float(physics_dt)
+        self.n = len(robots)
+        self.params: list[RobotParams] = list(robots)
+        self.space = pymunk.Space()
+        self.space.gravity = (0.0, 0.0)
+        self.space.damping = 1.0
+        self.bodies: list[pymunk.Body] = []
+        self._shapes: dict[pymunk.Shape, int] = {}
+        for k, prm in enumerate(self.params):
+            body = pymunk.Body(prm.chassis.mass_kg, prm.chassis.yaw_inertia_kgm2)
+            shape = self._footprint(body, prm)
+            self.space.add(body, shape)
+            self.bodies.append(body)
+            self._shapes[shape] = k
+        for wall in walls:
+            seg = pymunk.Segment(self.space.static_body, wall.a, wall.b, wall.radius_m)
+            seg.collision_type = WALL_COLLISION_TYPE
+            seg.friction = 0.5
+            self.space.add(seg)
+        self.walls = tuple(walls)
+        self.space.on_collision(ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, begin=self._on_hit)
+
+        self.prm = np.stack([core.derive_row(p, self.physics_dt) for p in self.params])
+        self.wheel = np.zeros((self.n, core.N_WHEEL))
+        self.diag = np.zeros((self.n, core.N_DIAG))
+        self.push = np.zeros((self.n, 3))
+        self.collided = np.zeros(self.n, dtype=bool)
+        # pymunk.batch writes straight into our own arrays (numpy-owned memory keeps numba
+        # dispatch fast). Records cover every dynamic body; one spare record of capacity
+        # stops pymunk from reallocating memory it does not own.
+        probe = pb.Buffer()
+        pb.get_space_bodies(self.space, pb.BodyFields.ANGLE, probe)
+        n_total = len(memoryview(probe.float_buf()).cast("d"))
+        self._state_mem = np.zeros((n_total + 1) * 6)
+        self._state = self._state_mem[: n_total * 6].reshape(n_total, 6)
+        self._state_buf = pb.Buffer()
+        self._state_buf.set_float_buf(self._state_mem)
+        self._read_state()
+        if pb.ffi.cast("uintptr_t", self._state_buf._float_arr.arr) != self._state_mem.ctypes.data:
+            raise RuntimeError("pymunk.batch reallocated the state buffer")
+        self._force = np.zeros((n_total, 3))
+        self._force_buf = pb.Buffer()
+        self._force_buf.set_float_buf(self._force)
+        ids = pb.Buffer()
+        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, ids)
+        order = list(memoryview(ids.int_buf()).cast("P"))[: self.n]
+        if order != [b.id for b in self.bodies]:
+            raise RuntimeError("pymunk body iteration order differs from insertion order")
+
+    # ---------------------------------------------------------------- pickling
+    def __getstate__(self) -> dict[str, Any]:
+        """Constructor arguments and dynamic state (pymunk.batch buffers are rebuilt)."""
+        bodies = [
+            (tuple(b.position), b.angle, tuple(b.velocity), b.angular_velocity) for b in self.bodies
+        ]
+        return {
+            "params": self.params,
+            "physics_dt": self.physics_dt,
+            "walls": self.walls,
+            "bodies": bodies,
+            "wheel": self.wheel,
+            "diag": self.diag,
+            "push": self.push,
+            "collided": self.collided,
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        DiffDriveWorld.__init__(
+            self, state["params"], physics_dt=state["physics_dt"], walls=state["walls"]
+        )
+        for body, (pos, angle, vel, omega) in zip(self.bodies, state["bodies"], strict=True):
+            body.position, body.angle, body.velocity, body.angular_velocity = pos, angle, vel, omega
+        for name in ("wheel", "diag", "push", "collided"):
+            getattr(self, name)[:] = state[name]
+
+    # ---------------------------------------------------------------- set-up
+    @staticmethod
+    def _footprint(body: pymunk.Body, prm: RobotParams) -> pymunk.Poly:
+        c = prm.chassis
+        # body origin = centre of mass; the footprint centre sits at footprint_offset_m
+        # from the axle, the axle at -com_offset_m from the centre of mass.
+        cx = c.footprint_offset_m - c.com_offset_m
+        hl, hw = 0.5 * c.length_m, 0.5 * c.width_m
+        verts = [(cx - hl, -hw), (cx + hl, -hw), (cx + hl, hw), (cx - hl, hw)]
+        shape = pymunk.Poly(body, verts)
+        shape.collision_type = ROBOT_COLLISION_TYPE
+        shape.filter = pymunk.ShapeFilter(group=1)
+        shape.friction = 0.5
+        return shape
+
+    def _on_hit(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        for shape in arbiter.shapes:
+            k = self._shapes.get(shape)
+            if k is not None:
+                self.collided[k] = True
+
+    def set_params(self, k: int, params: RobotParams) -> None:
+        """Change robot ``k``'s physical parameters now (e.g. a payload jump)."""
+        self.params[k] = params
+        body = self.bodies[k]
+        body.mass = params.chassis.mass_kg
+        body.moment = params.chassis.yaw_inertia_kgm2
+        self.prm[k] = core.derive_row(params, self.physics_dt)
+
+    def reset(
+        self, k: int, pose: Sequence[float] | np.ndarray, velocity: Sequence[float] = (0.0, 0.0)
+    ) -> None:
+        """Place robot ``k`` at axle pose ``[x, y, theta]`` moving at ``[v, w]``, motors idle.
+
+        The wheels start rolling without slip at the given velocity, currents at zero.
+        """
+        x, y, th = (float(v) for v in pose)
+        v, w = (float(u) for u in velocity)
+        prm = self.params[k]
+        axle_x = -prm.chassis.com_offset_m
+        c, s = math.cos(th), math.sin(th)
+        body = self.bodies[k]
+        body.angle = th
+        body.position = (x - c * axle_x, y - s * axle_x)
+        # velocity of the centre of mass: v along heading plus w x r_(axle->com)
+        body.velocity = (v * c + w * s * axle_x, v * s - w * c * axle_x)
+        body.angular_velocity = w
+        body.force = (0.0, 0.0)
+        body.torque = 0.0
+        r, b = prm.wheel.radius_m, 0.5 * prm.wheel.track_m
+        self.wheel[k] = ((v - w * b) / r, (v + w * b) / r, 0.0, 0.0)
+        self.push[k] = 0.0
+        self.collided[k] = False
+        self.space.reindex_shapes_for_body(body)
+
+    # ---------------------------------------------------------------- stepping
+    def _read_state(self) -> np.ndarray:
+        self._state_buf.clear()
+        pb.get_space_bodies(self.space, _STATE_FIELDS, self._state_buf)
+        return self._state
+
+    def step(self, volts: np.ndarray, n_substeps: int = 1) -> None:
+        """Advance all robots by ``n_substeps`` physics steps with constant voltages.
+
+        Args:
+            volts: (N, 2) float64 motor voltages [V]; the supply clips them to +/- V_max.
+            n_substeps: Number of physics substeps (the control period / physics_dt).
+        """
+        self.diag[:] = 0.0
+        for _ in range(n_substeps):
+            core.substep(
+                self._read_state(),
+                self.wheel,
+                self.prm,
+                volts,
+                self.push,
+                self.physics_dt,
+                self._force,
+                self.diag,
+            )
+            pb.set_space_bodies(self.space, _FORCE_FIELDS, self._force_buf)
+            self.space.step(self.physics_dt)
+
+    # ---------------------------------------------------------------- read-out
+    def kinematics(self) -> np.ndarray:
+        """(N, 6) axle pose and body-frame velocity: [x, y, theta, v, v_lat, w] (SI).
+
+        Returns a new array; ``theta`` is the accumulated (unwrapped) yaw.
+        """
+        out = np.empty((self.n, 6))
+        core.kinematics(self._read_state(), self.prm, out)
+        return out
+
+    def kinetic_energy(self) -> np.ndarray:
+        """(N,) kinetic energy of chassis and spinning wheels/rotors [J]."""
+        st = self._read_state()[: self.n]
+        m, inertia = self.prm[:, core.P["mass"]], self.prm[:, core.P["inertia"]]
+        j_w = self.prm[:, core.P["j_w"]]
+        v2 = st[:, core.B_VX] ** 2 + st[:, core.B_VY] ** 2
+        spin = self.wheel[:, 0] ** 2 + self.wheel[:, 1] ** 2
+        return 0.5 * (m * v2 + inertia * st[:, core.B_OMEGA] ** 2 + j_w * spin)
