@@ -1,0 +1,91 @@
+"""Reference trajectories for differential-drive tracking (Dragoicea et al., sections 2-3).
+
+A trajectory gives the reference posture ``q_r = [x_r, y_r, theta_r]`` and the reference
+velocities ``eta_r = [v_r, w_r]`` (with ``v_r > 0``) plus their time derivatives, all in
+closed form (no finite differences). Units are SI: s, m, rad, m/s, rad/s, m/s^2, rad/s^2.
+
+The environments only rely on the :class:`Trajectory` protocol: any object with a method
+``sample(t) -> ReferenceSample`` works, so you can pass your own trajectory. For instance a
+trajectory that starts ``delay`` seconds into another one::
+
+    @dataclasses.dataclass(frozen=True)
+    class Delayed:
+        inner: Trajectory
+        delay: float
+
+        def sample(self, t):
+            t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+            return dataclasses.replace(self.inner.sample(t + self.delay), t=t)
+
+Planar curves are easiest written as a :class:`ParametricCurve` subclass: give the position
+``p(t)`` and its first three time derivatives; the base class computes heading, speeds and
+their derivatives and places the start of the curve at ``origin`` with heading ``heading``.
+
+The built-in families are registered in :data:`TRAJECTORIES` and built by name with
+:func:`make_trajectory`. Layout: ``base.py`` holds the sample, the protocol and
+:class:`ParametricCurve`; ``families.py`` the built-in curves; everything public is
+re-exported here, so import from ``annav_gym.trajectories``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from annav_gym.trajectories.base import (
+    REFERENCE_COLUMNS,
+    ParametricCurve,
+    ReferenceSample,
+    Trajectory,
+    as_array,
+)
+from annav_gym.trajectories.families import (
+    Circle,
+    FigureEight,
+    Line,
+    RandomSmooth,
+    RoundedSquare,
+    Sinusoid,
+)
+
+__all__ = [
+    "REFERENCE_COLUMNS",
+    "TRAJECTORIES",
+    "Circle",
+    "FigureEight",
+    "Line",
+    "ParametricCurve",
+    "RandomSmooth",
+    "ReferenceSample",
+    "RoundedSquare",
+    "Sinusoid",
+    "Trajectory",
+    "as_array",
+    "make_trajectory",
+]
+
+TRAJECTORIES: dict[str, type[ParametricCurve]] = {
+    "line": Line,
+    "circle": Circle,
+    "figure_eight": FigureEight,
+    "sinusoid": Sinusoid,
+    "rounded_square": RoundedSquare,
+    "random_smooth": RandomSmooth,
+}
+
+
+def make_trajectory(name: str, **kwargs: Any) -> Trajectory:
+    """Build a registered trajectory family by name.
+
+    Args:
+        name: A key of :data:`TRAJECTORIES`, e.g. ``"circle"``.
+        **kwargs: Constructor arguments of that family.
+
+    Returns:
+        The trajectory.
+
+    Raises:
+        ValueError: If ``name`` is unknown or a parameter is invalid.
+    """
+    if name not in TRAJECTORIES:
+        raise ValueError(f"unknown trajectory {name!r}; valid names: {', '.join(TRAJECTORIES)}")
+    return TRAJECTORIES[name](**kwargs)
