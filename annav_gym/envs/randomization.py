@@ -1,0 +1,142 @@
+"""Episode randomisation for ``annav/TrackingRandom-v0``.
+
+A new reference, start offset and set of perturbations at every reset, all drawn from the
+environment's ``np_random``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from annav_gym.perturbations import ParameterOffsets, Perturbations, Push, SensorNoise
+from annav_gym.trajectories import (
+    Circle,
+    FigureEight,
+    Line,
+    RandomSmooth,
+    RoundedSquare,
+    Sinusoid,
+    Trajectory,
+)
+
+
+@dataclass(frozen=True)
+class RandomizationConfig:
+    """Ranges the randomised episodes are drawn from (uniform unless stated).
+
+    Attributes:
+        speed_mps: Reference speed range [m/s].
+        offset_position_m: Max start position offset per axis [m].
+        offset_heading_rad: Max start heading offset [rad].
+        payload_kg: Payload range [kg].
+        resistance_scale: Armature resistance factor range [-].
+        torque_constant_scale: Kt/Ke factor range [-].
+        friction_scale: Tyre friction factor range [-].
+        wheel_radius_scale: True/nominal wheel radius range [-].
+        noise_probability: Probability of an episode with sensor noise [-].
+        push_probability: Probability of an episode with one push [-].
+    """
+
+    speed_mps: tuple[float, float] = (0.2, 0.6)
+    offset_position_m: float = 0.3
+    offset_heading_rad: float = math.radians(20.0)
+    payload_kg: tuple[float, float] = (0.0, 9.0)
+    resistance_scale: tuple[float, float] = (0.9, 1.3)
+    torque_constant_scale: tuple[float, float] = (0.75, 1.05)
+    friction_scale: tuple[float, float] = (0.5, 1.2)
+    wheel_radius_scale: tuple[float, float] = (0.98, 1.02)
+    noise_probability: float = 0.3
+    push_probability: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in (
+            "speed_mps",
+            "payload_kg",
+            "resistance_scale",
+            "torque_constant_scale",
+            "friction_scale",
+            "wheel_radius_scale",
+        ):
+            low, high = getattr(self, name)
+            if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+                raise ValueError(
+                    f"RandomizationConfig.{name} must be a finite (low, high) "
+                    f"with low <= high, got {(low, high)!r}"
+                )
+        if self.speed_mps[0] <= 0:
+            raise ValueError(
+                f"RandomizationConfig.speed_mps must be > 0 m/s, got {self.speed_mps!r}"
+            )
+        for name in ("noise_probability", "push_probability"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(
+                    f"RandomizationConfig.{name} must be in [0, 1], got {getattr(self, name)!r}"
+                )
+
+
+def _uniform(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
+    return float(rng.uniform(bounds[0], bounds[1]))
+
+
+def sample_trajectory(rng: np.random.Generator, speed: float) -> Trajectory:
+    """A random reference family with random size at the given speed [m/s]."""
+    family = int(rng.integers(6))
+    heading = float(rng.uniform(-math.pi, math.pi))
+    if family == 0:
+        return Line(speed=speed, heading=heading)
+    if family == 1:
+        return Circle(
+            radius=_uniform(rng, (0.6, 3.0)),
+            speed=speed,
+            clockwise=bool(rng.integers(2)),
+            heading=heading,
+        )
+    if family == 2:
+        return FigureEight(size=_uniform(rng, (1.0, 3.0)), speed=speed, heading=heading)
+    if family == 3:
+        return Sinusoid(
+            amplitude=_uniform(rng, (0.2, 0.8)),
+            wavelength=_uniform(rng, (3.0, 8.0)),
+            speed=speed,
+            heading=heading,
+        )
+    if family == 4:
+        return RoundedSquare(
+            side=_uniform(rng, (1.5, 4.0)),
+            corner_radius=_uniform(rng, (0.3, 0.6)),
+            speed=speed,
+            heading=heading,
+        )
+    return RandomSmooth.from_rng(rng, speed=speed, heading=heading)
+
+
+def sample_episode(
+    rng: np.random.Generator, cfg: RandomizationConfig
+) -> tuple[Trajectory, np.ndarray, Perturbations]:
+    """Draw (trajectory, start offset [dx, dy, dtheta], perturbations) for one episode."""
+    trajectory = sample_trajectory(rng, _uniform(rng, cfg.speed_mps))
+    p, h = cfg.offset_position_m, cfg.offset_heading_rad
+    offset = np.array([rng.uniform(-p, p), rng.uniform(-p, p), rng.uniform(-h, h)])
+    offsets = ParameterOffsets(
+        payload_kg=_uniform(rng, cfg.payload_kg),
+        resistance_scale=_uniform(rng, cfg.resistance_scale),
+        torque_constant_scale=_uniform(rng, cfg.torque_constant_scale),
+        friction_scale=_uniform(rng, cfg.friction_scale),
+        wheel_radius_scale=_uniform(rng, cfg.wheel_radius_scale),
+    )
+    noise = SensorNoise()
+    if rng.uniform() < cfg.noise_probability:
+        noise = SensorNoise(position_std_m=0.01, heading_std_rad=0.01, wheel_speed_std_radps=0.1)
+    pushes: tuple[Push, ...] = ()
+    if rng.uniform() < cfg.push_probability:
+        pushes = (
+            Push(
+                time_s=_uniform(rng, (2.0, 20.0)),
+                force_n=_uniform(rng, (10.0, 40.0)),
+                direction_rad=float(rng.uniform(-math.pi, math.pi)),
+            ),
+        )
+    return trajectory, offset, Perturbations(offsets=offsets, pushes=pushes, noise=noise)

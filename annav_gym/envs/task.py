@@ -1,0 +1,398 @@
+"""The tracking task: reference table, observation, reward terms and termination.
+
+The task is batched like the physics (N robots, one numba kernel), so the single
+environment and a vector environment share one implementation. It reads the true
+kinematics from :class:`~annav_gym.physics.DiffDriveWorld` and produces what the agent may
+see: the tracking error in Kanayama's robot-frame coordinates (the paper's eq. 2), the
+reference velocities and their derivatives, encoder velocities, the previous command
+and a short preview of the reference. Nothing privileged (true pose, slip, currents) is
+in the observation; those go to ``info``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from annav_gym.trajectories import Trajectory, as_array
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the bounded reward terms (see :class:`TrackingTask`).
+
+    Attributes:
+        position: Weight of ``exp(-(|e_pos| / position_scale_m)^2)`` in [0, 1].
+        heading: Weight of ``(1 + cos e_th) / 2`` in [0, 1], multiplied by the position
+            term so that facing the right way far from the path earns nothing.
+        effort: Weight of ``-mean((U / V_max)^2)`` in [-1, 0].
+        smoothness: Weight of ``-mean(((U - U_prev) / (2 V_max))^2)`` in [-1, 0].
+        position_scale_m: Length scale of the position term [m].
+    """
+
+    position: float = 1.0
+    heading: float = 0.3
+    effort: float = 0.05
+    smoothness: float = 0.05
+    position_scale_m: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("position", "heading", "effort", "smoothness", "position_scale_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(
+                    f"RewardWeights.{name} must be a finite number >= 0, got {value!r}"
+                )
+        if self.position_scale_m <= 0:
+            raise ValueError(
+                f"RewardWeights.position_scale_m must be > 0 m, got {self.position_scale_m!r}"
+            )
+
+    def as_array(self) -> np.ndarray:
+        """[position, heading, effort, smoothness, position_scale_m] as float64."""
+        return np.array(
+            [self.position, self.heading, self.effort, self.smoothness, self.position_scale_m]
+        )
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Task settings.
+
+    Attributes:
+        lost_distance_m: The episode terminates when the true position error exceeds
+            this [m].
+        preview_points: Number of future reference points in the observation.
+        preview_dt_s: Time between preview points [s] (rounded to control steps).
+        reward: Reward weights.
+    """
+
+    lost_distance_m: float = 1.0
+    preview_points: int = 5
+    preview_dt_s: float = 0.2
+    reward: RewardWeights = field(default_factory=RewardWeights)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.lost_distance_m) and self.lost_distance_m > 0):
+            raise ValueError(
+                f"TaskConfig.lost_distance_m must be > 0 m, got {self.lost_distance_m!r}"
+            )
+        if not (isinstance(self.preview_points, int) and 0 <= self.preview_points <= 50):
+            raise ValueError(
+                f"TaskConfig.preview_points must be an int in [0, 50], got {self.preview_points!r}"
+            )
+        if not (math.isfinite(self.preview_dt_s) and self.preview_dt_s > 0):
+            raise ValueError(f"TaskConfig.preview_dt_s must be > 0 s, got {self.preview_dt_s!r}")
+
+
+REWARD_TERMS = ("position", "heading", "effort", "smoothness")
+"""Names of the reward terms, in ``info["reward_terms"]``."""
+
+# (name, unit, bound): the observation is clipped to +/- bound.
+_BASE_FIELDS = (
+    ("e_x", "m", 10.0),
+    ("e_y", "m", 10.0),
+    ("e_theta", "rad", math.pi),
+    ("v_r", "m/s", 5.0),
+    ("w_r", "rad/s", 10.0),
+    ("dv_r", "m/s^2", 20.0),
+    ("dw_r", "rad/s^2", 50.0),
+    ("v", "m/s", 5.0),
+    ("w", "rad/s", 20.0),
+    ("omega_l", "rad/s", 100.0),
+    ("omega_r", "rad/s", 100.0),
+    ("u_prev_l", "V", math.nan),
+    ("u_prev_r", "V", math.nan),
+)
+N_BASE = len(_BASE_FIELDS)
+
+
+def observation_fields(preview_points: int, v_max: float) -> tuple[tuple[str, str, float], ...]:
+    """(name, unit, bound) of every observation entry, preview points last."""
+    base = tuple((n, u, v_max if math.isnan(b) else b) for n, u, b in _BASE_FIELDS)
+    preview = tuple(
+        (f"preview_{k}_{axis}", "m", 20.0)
+        for k in range(1, preview_points + 1)
+        for axis in ("x", "y")
+    )
+    return base + preview
+
+
+@numba.njit(cache=True)
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# Per-robot constants of the kernel (one float row) and its per-step outputs.
+CONST_FIELDS = (
+    "radius_nominal_m",
+    "track_nominal_m",
+    "v_max_v",
+    "radius_true_m",
+    "track_true_m",
+    "w_position",
+    "w_heading",
+    "w_effort",
+    "w_smoothness",
+    "position_scale_m",
+    "lost_distance_m",
+    "preview_stride",
+    "preview_points",
+)
+C = {name: k for k, name in enumerate(CONST_FIELDS)}
+OUT_SLICES = {
+    "e_p": (0, 3),
+    "reward_terms": (3, 7),
+    "reward": (7, 8),
+    "lost": (8, 9),
+    "pose": (9, 12),
+    "reference_pose": (12, 15),
+    "eta": (15, 17),
+    "eta_r": (17, 19),
+    "wheel_slip_mps": (19, 22),
+    "wheel_speeds_radps": (22, 24),
+    "motor_currents_a": (24, 26),
+    "applied_voltage_v": (26, 28),
+}
+"""Layout of the kernel's per-robot output row (true quantities, SI units)."""
+N_OUT = 28
+
+
+@numba.njit(cache=True)
+def observe(
+    kin: np.ndarray,
+    wheel: np.ndarray,
+    noise: np.ndarray,
+    u_now: np.ndarray,
+    u_prev: np.ndarray,
+    table: np.ndarray,
+    idx: np.ndarray,
+    const: np.ndarray,
+    bound: np.ndarray,
+    obs: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Observation, true tracking error, reward terms and info values of N robots.
+
+    Args:
+        kin: (N, 6) true axle kinematics [x, y, theta, v, v_lat, w].
+        wheel: (N, 4) wheel speeds [rad/s] and currents [A].
+        noise: (N, 5) additive sensor noise [dx, dy, dtheta, domega_l, domega_r].
+        u_now: (N, 2) command applied this step [V].
+        u_prev: (N, 2) command applied the step before [V].
+        table: (N, T, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants.
+        idx: (N,) current row of each robot.
+        const: (N, len(CONST_FIELDS)) per-robot constants.
+        bound: (D,) symmetric observation bounds.
+        obs: (N, D) float32 output.
+        out: (N, N_OUT) output, see OUT_SLICES.
+    """
+    for i in range(kin.shape[0]):
+        k = const[i]
+        ref = table[i, idx[i]]
+        x, y, th = kin[i, 0], kin[i, 1], kin[i, 2]
+        c, s = math.cos(th), math.sin(th)
+        dx, dy = ref[0] - x, ref[1] - y
+        e_x, e_y, e_th = c * dx + s * dy, -s * dx + c * dy, _wrap(ref[2] - th)
+        # measured pose (noisy) -> observed error
+        xm, ym, thm = x + noise[i, 0], y + noise[i, 1], th + noise[i, 2]
+        cm, sm = math.cos(thm), math.sin(thm)
+        dx, dy = ref[0] - xm, ref[1] - ym
+        row = np.empty(obs.shape[1])
+        row[0] = cm * dx + sm * dy
+        row[1] = -sm * dx + cm * dy
+        row[2] = _wrap(ref[2] - thm)
+        row[3], row[4], row[5], row[6] = ref[3], ref[4], ref[5], ref[6]
+        om_l, om_r = wheel[i, 0] + noise[i, 3], wheel[i, 1] + noise[i, 4]
+        r, track, v_max = k[0], k[1], k[2]
+        row[7] = 0.5 * r * (om_l + om_r)
+        row[8] = r * (om_r - om_l) / track
+        row[9], row[10] = om_l, om_r
+        row[11], row[12] = u_now[i, 0], u_now[i, 1]
+        stride = int(k[11])
+        for j in range(int(k[12])):
+            p = table[i, idx[i] + (j + 1) * stride]
+            dx, dy = p[0] - xm, p[1] - ym
+            row[13 + 2 * j] = cm * dx + sm * dy
+            row[14 + 2 * j] = -sm * dx + cm * dy
+        for j in range(obs.shape[1]):
+            obs[i, j] = min(bound[j], max(-bound[j], row[j]))
+        # bounded reward terms and their weighted sum
+        o = out[i]
+        dist2 = e_x * e_x + e_y * e_y
+        position = math.exp(-dist2 / (k[9] * k[9]))
+        heading = position * 0.5 * (1.0 + math.cos(e_th))
+        a_l, a_r = u_now[i, 0] / v_max, u_now[i, 1] / v_max
+        effort = -0.5 * (a_l * a_l + a_r * a_r)
+        d_l = (u_now[i, 0] - u_prev[i, 0]) / (2 * v_max)
+        d_r = (u_now[i, 1] - u_prev[i, 1]) / (2 * v_max)
+        smooth = -0.5 * (d_l * d_l + d_r * d_r)
+        o[0], o[1], o[2] = e_x, e_y, e_th
+        o[3], o[4], o[5], o[6] = position, heading, effort, smooth
+        o[7] = k[5] * position + k[6] * heading + k[7] * effort + k[8] * smooth
+        o[8] = 1.0 if dist2 > k[10] * k[10] else 0.0
+        # true quantities for info
+        o[9], o[10], o[11] = x, y, th
+        o[12], o[13], o[14] = ref[0], ref[1], ref[2]
+        v, w = kin[i, 3], kin[i, 5]
+        o[15], o[16], o[17], o[18] = v, w, ref[3], ref[4]
+        half = 0.5 * k[4]
+        o[19] = k[3] * wheel[i, 0] - (v - w * half)
+        o[20] = k[3] * wheel[i, 1] - (v + w * half)
+        o[21] = kin[i, 4]
+        o[22], o[23], o[24], o[25] = wheel[i, 0], wheel[i, 1], wheel[i, 2], wheel[i, 3]
+        o[26], o[27] = u_now[i, 0], u_now[i, 1]
+
+
+class ReferenceTable:
+    """A trajectory sampled analytically at the control instants ``k * dt``, grown on demand.
+
+    Args:
+        trajectory: Any :class:`~annav_gym.trajectories.Trajectory`.
+        dt: Control period [s].
+        chunk: Rows sampled at a time.
+    """
+
+    def __init__(self, trajectory: Trajectory, dt: float, chunk: int = 1024) -> None:
+        self.trajectory = trajectory
+        self.dt = dt
+        self.chunk = chunk
+        self.rows = np.empty((0, 7))
+        self.ensure(chunk)
+
+    def ensure(self, n_rows: int) -> np.ndarray:
+        """Make sure rows ``0 .. n_rows - 1`` exist; returns the (1, T, 7) table view."""
+        if n_rows > self.rows.shape[0]:
+            start = self.rows.shape[0]
+            stop = max(n_rows, start + self.chunk)
+            t = np.arange(start, stop) * self.dt
+            new = as_array(self.trajectory.sample(t))
+            if not np.all(np.isfinite(new)) or np.any(new[:, 3] <= 0):
+                raise ValueError(
+                    f"trajectory {self.trajectory!r} returned non-finite values "
+                    "or a non-positive reference speed v_r (must be > 0)"
+                )
+            self.rows = np.concatenate([self.rows, new])
+            self._view = self.rows[None]
+        return self._view
+
+
+class TrackingTask:
+    """Owns one robot's reference, observation layout, reward and termination.
+
+    Args:
+        trajectory: The reference.
+        config: Task settings.
+        control_dt: Control period [s].
+        nominal_radius_m: Wheel radius the encoders assume [m].
+        nominal_track_m: Track width the encoders assume [m].
+        v_max: Supply voltage limit [V].
+    """
+
+    def __init__(
+        self,
+        trajectory: Trajectory,
+        config: TaskConfig,
+        control_dt: float,
+        nominal_radius_m: float,
+        nominal_track_m: float,
+        v_max: float,
+    ) -> None:
+        self.config = config
+        self.control_dt = control_dt
+        self.stride = max(1, round(config.preview_dt_s / control_dt))
+        self.fields = observation_fields(config.preview_points, v_max)
+        self.bound = np.array([b for _, _, b in self.fields])
+        self.index = {name: k for k, (name, _, _) in enumerate(self.fields)}
+        w = config.reward
+        self.const = np.array(
+            [
+                [
+                    nominal_radius_m,
+                    nominal_track_m,
+                    v_max,
+                    nominal_radius_m,
+                    nominal_track_m,
+                    w.position,
+                    w.heading,
+                    w.effort,
+                    w.smoothness,
+                    w.position_scale_m,
+                    config.lost_distance_m,
+                    self.stride,
+                    config.preview_points,
+                ]
+            ]
+        )
+        self.reference = ReferenceTable(trajectory, control_dt)
+        self.step_index = np.zeros(1, dtype=np.int64)
+        self.out = np.zeros((1, N_OUT))
+
+    @property
+    def obs_dim(self) -> int:
+        """Length of the observation vector."""
+        return len(self.fields)
+
+    def set_trajectory(self, trajectory: Trajectory) -> None:
+        """Use a new reference (at reset)."""
+        self.reference = ReferenceTable(trajectory, self.control_dt)
+
+    def set_true_geometry(self, radius_m: float, track_m: float) -> None:
+        """The true wheel radius and track (for slip in ``info``; encoders keep nominal)."""
+        self.const[0, C["radius_true_m"]] = radius_m
+        self.const[0, C["track_true_m"]] = track_m
+
+    def start_pose(self, offset: np.ndarray) -> np.ndarray:
+        """Robot start pose: the reference start plus ``offset = [dx, dy, dtheta]``.
+
+        The offset is expressed in the reference's start frame (x along its heading).
+        """
+        x, y, th = self.reference.rows[0, :3]
+        c, s = math.cos(th), math.sin(th)
+        return np.array(
+            [x + c * offset[0] - s * offset[1], y + s * offset[0] + c * offset[1], th + offset[2]]
+        )
+
+    def observe(
+        self,
+        step: int,
+        kin: np.ndarray,
+        wheel: np.ndarray,
+        noise: np.ndarray,
+        u_now: np.ndarray,
+        u_prev: np.ndarray,
+    ) -> np.ndarray:
+        """Observation at control step ``step`` (also fills :attr:`out`)."""
+        self.step_index[0] = step
+        table = self.reference.ensure(step + self.stride * self.config.preview_points + 1)
+        obs = np.empty((1, self.obs_dim), dtype=np.float32)
+        observe(
+            kin,
+            wheel,
+            noise,
+            u_now,
+            u_prev,
+            table,
+            self.step_index,
+            self.const,
+            self.bound,
+            obs,
+            self.out,
+        )
+        return obs[0]
+
+    @property
+    def err(self) -> np.ndarray:
+        """(1, 3) true tracking error [e_x m, e_y m, e_theta rad] of the last observation."""
+        return self.out[:, 0:3]
+
+    def reward(self) -> float:
+        """Weighted sum of the current reward terms."""
+        return float(self.out[0, 7])
+
+    def lost(self) -> bool:
+        """True position error beyond ``lost_distance_m``."""
+        return bool(self.out[0, 8] > 0.0)
