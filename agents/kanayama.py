@@ -49,6 +49,15 @@ def _last_axis(x: ArrayLike, n: int, name: str) -> FloatArray:
     return arr
 
 
+def _pair(a: FloatArray | float, b: FloatArray | float) -> FloatArray:
+    """Stack two broadcastable arrays on a new last axis of length 2 (cheap for tiny arrays)."""
+    shape = np.broadcast_shapes(np.shape(a), np.shape(b))
+    out = np.empty((*shape, 2))
+    out[..., 0] = a
+    out[..., 1] = b
+    return out
+
+
 def _check_gains(obj: object) -> None:
     """Check that every field of a gains dataclass is a finite real > 0, then store it as float."""
     cls = type(obj).__name__
@@ -158,7 +167,7 @@ def paper_law(e: ArrayLike, eta_r: ArrayLike, gains: PaperGains) -> FloatArray:
     k1, k2, k3 = gains.k1, gains.k2, gains.k3
     v_c = k1 * ex + v_r * np.cos(eth)
     w_c = w_r + 0.5 * v_r * k2 * (ey + k3 * eth) + v_r / (2.0 * k3) * np.sin(eth)
-    return np.stack(np.broadcast_arrays(v_c, w_c), axis=-1)
+    return _pair(v_c, w_c)
 
 
 def kanayama_law(e: ArrayLike, eta_r: ArrayLike, gains: KanayamaGains) -> FloatArray:
@@ -172,7 +181,7 @@ def kanayama_law(e: ArrayLike, eta_r: ArrayLike, gains: KanayamaGains) -> FloatA
     v_r, w_r = eta_r[..., 0], eta_r[..., 1]
     v = v_r * np.cos(e[..., 2]) + gains.kx * e[..., 0]
     w = w_r + v_r * (gains.ky * e[..., 1] + gains.kth * np.sin(e[..., 2]))
-    return np.stack(np.broadcast_arrays(v, w), axis=-1)
+    return _pair(v, w)
 
 
 def lyapunov_paper(e: ArrayLike, gains: PaperGains) -> FloatArray:
@@ -258,10 +267,14 @@ def lyapunov_kanayama_dot(
     return e[..., 0] * e_dot[..., 0] + e[..., 1] * e_dot[..., 1] + dv_dth * e_dot[..., 2]
 
 
-def _positive_limit(value: ArrayLike, name: str) -> FloatArray:
-    """Return a limit as a float64 array after checking it is > 0 (``inf`` means no limit)."""
+def _positive_limit(value: ArrayLike, name: str) -> FloatArray | float:
+    """Return a limit after checking it is > 0 (``inf`` means no limit); floats stay floats."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if not value > 0.0:  # also rejects NaN
+            raise ValueError(f"{name} must be in (0, inf], got {value!r}")
+        return float(value)
     arr = np.asarray(value, dtype=np.float64)
-    if not np.all(arr > 0.0):  # also rejects NaN
+    if not np.all(arr > 0.0):
         raise ValueError(f"{name} must be in (0, inf], got {value!r}")
     return arr
 
@@ -306,7 +319,7 @@ def saturate_velocity(
         half_track = 0.5 * _positive_limit(wheel_track, "wheel_track")
         rim_lim = _positive_limit(wheel_speed_max, "wheel_speed_max")
         ratio = np.maximum(ratio, (abs_v + abs_w * half_track) / rim_lim)
-    scaled = eta * (1.0 / ratio)[..., None]
-    v: FloatArray = np.clip(scaled[..., 0], -v_lim, v_lim)
-    w: FloatArray = np.clip(scaled[..., 1], -w_lim, w_lim)
-    return np.stack(np.broadcast_arrays(v, w), axis=-1)
+    scaled = eta / ratio[..., None]
+    lim = _pair(v_lim, w_lim)
+    out: FloatArray = np.minimum(np.maximum(scaled, -lim), lim)
+    return out

@@ -71,6 +71,10 @@ class NeuralFFConfig:
         init_std: Std of the random hidden-layer initialisation; finite >= 0 (0 leaves only
             the linear path and the bias).
         seed: Seed of ``np.random.default_rng`` for that initialisation; integer >= 0.
+        normalized: Divide each robot's step by ``1 + |z|^2``, ``z = [h; xs; 1]`` the
+            output layer's regressor (normalised LMS): the change of ``U_ff`` per update is
+            then about ``learning_rate * U_fb`` whatever the input magnitude and hidden
+            width, which keeps the learning loop stable on slower or weaker robots.
     """
 
     n_inputs: int
@@ -81,6 +85,7 @@ class NeuralFFConfig:
     leakage: float = 1e-4
     init_std: float = 0.5
     seed: int = 0
+    normalized: bool = False
 
     def __post_init__(self) -> None:
         for name, low in (("n_inputs", 1), ("hidden", 1), ("seed", 0)):
@@ -255,6 +260,8 @@ class NeuralFeedforward:
         if not math.isfinite(e.sum()):
             raise ValueError("u_fb contains non-finite values for active robots")
         z, h, d, w2 = self._z, self.config.hidden, self._d, self._w2
+        if self.config.normalized:
+            e = e / (1.0 + np.einsum("kn,kn->n", z, z))
         np.multiply(e[:, None, :], z[None], out=self._gwo)
         np.multiply(w2[0], e[0], out=d)  # d = W2^T e (W2 before the step) ...
         d += w2[1] * e[1]

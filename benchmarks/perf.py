@@ -12,6 +12,7 @@ import statistics
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -87,6 +88,57 @@ def measure_env(n_steps: int = 20000, repeats: int = 5, seed: int = 0) -> list[M
     ]
 
 
+def measure_agents(n_steps: int = 5000, repeats: int = 5, seed: int = 0) -> list[Measurement]:
+    """Steps/s of the paper agent and its ablations on one robot (online update included)."""
+    import annav_gym  # noqa: F401
+    from agents.base import AgentContext
+    from agents.paper import KanayamaIdealAgent, KanayamaPIDAgent, KanayamaPIDNeuralAgent
+
+    env = gym.make("annav/Tracking-v0")
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    # a fixed set of real observations, replayed: the agents' cost does not depend on them
+    observations = []
+    for _ in range(256):
+        obs, *_ = env.step(rng.uniform(0.0, 8.0, 2))
+        observations.append(obs)
+    rows = []
+    for cls in (KanayamaIdealAgent, KanayamaPIDAgent, KanayamaPIDNeuralAgent):
+        agent = cls(AgentContext.from_env(env))
+        state = {"k": 0}
+
+        def step(agent: Any = agent, state: dict[str, int] = state) -> None:
+            k = state["k"] = (state["k"] + 1) % 256
+            agent.predict(observations[k])
+
+        rate, spread = _time_steps(step, n_steps, repeats)
+        rows.append(Measurement(f"{cls.__name__}.predict (1 robot)", rate, spread))
+    return rows
+
+
+def measure_neural_backends(repeats: int = 5) -> list[Measurement]:
+    """The feed-forward network's online step, numpy against torch, N = 1 and 1024."""
+    from benchmarks.perf_neural import measure_neural
+
+    rows = measure_neural((1, 1024), repeats=repeats)
+    numpy_rate = {r["n_envs"]: r["steps_per_s"] for r in rows if r["backend"] == "numpy"}
+    out = []
+    for r in rows:
+        name = f"neural FEL step {r['backend']}"
+        if r["threads"] is not None:
+            name += f" ({r['threads']} thr)"
+        note = (
+            ""
+            if r["backend"] == "numpy"
+            else (f"numpy is {numpy_rate[r['n_envs']] / r['steps_per_s']:.2f}x faster")
+        )
+        runs = r["runs"]
+        out.append(
+            Measurement(f"{name}, N={r['n_envs']}", r["steps_per_s"], (min(runs), max(runs)), note)
+        )
+    return out
+
+
 def format_table(rows: Sequence[Measurement]) -> str:
     """Plain-text table of measurements."""
     lines = [f"{'measurement':42s} {'steps/s':>12s} {'min..max':>21s}  note"]
@@ -96,7 +148,11 @@ def format_table(rows: Sequence[Measurement]) -> str:
     return "\n".join(lines)
 
 
-SUITES: dict[str, Callable[[], list[Measurement]]] = {"env": measure_env}
+SUITES: dict[str, Callable[[], list[Measurement]]] = {
+    "env": measure_env,
+    "agent": measure_agents,
+    "neural": measure_neural_backends,
+}
 """Named measurement groups of :func:`main`."""
 
 
