@@ -104,6 +104,8 @@ class TorchNeuralFeedforward:
         if not math.isfinite(e.sum().item()):
             raise ValueError("u_fb contains non-finite values for active robots")
         z, h = self._z, self.config.hidden
+        if self.config.normalized:
+            e = e / (1.0 + (z * z).sum(dim=1, keepdim=True))
         d = torch.bmm(e[:, None, :], self._w2)[:, 0]  # W2^T e with W2 before the step
         d *= 1.0 - z[:, :h] ** 2
         self._wo.addcmul_(e[:, :, None], z[:, None, :])  # W2 += e h^T, L += e xs^T, b2 += e

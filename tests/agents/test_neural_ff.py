@@ -273,11 +273,12 @@ def test_load_state_dict_validates_keys_and_shapes() -> None:
 # --- torch twin ------------------------------------------------------------------------------
 
 
-def test_numpy_and_torch_agree_over_100_random_steps() -> None:
+@pytest.mark.parametrize("normalized", [False, True])
+def test_numpy_and_torch_agree_over_100_random_steps(normalized: bool) -> None:
     pytest.importorskip("torch")
     from agents.neural_ff_torch import TorchNeuralFeedforward
 
-    config, n = cfg(learning_rate=0.05, leakage=0.01), 6
+    config, n = cfg(learning_rate=0.05, leakage=0.01, normalized=normalized), 6
     a, b = NeuralFeedforward(config, n), TorchNeuralFeedforward(config, n)
     start = random_state(config, n, seed=21)
     a.load_state_dict(start)
@@ -298,6 +299,27 @@ def test_numpy_and_torch_agree_over_100_random_steps() -> None:
     for k in sa:
         np.testing.assert_allclose(sa[k], sb[k], rtol=0, atol=1e-10, err_msg=k)
     assert not np.allclose(sa["W2"], start["W2"])  # the weights really moved
+
+
+def test_normalized_step_is_the_plain_step_scaled_by_the_regressor_norm() -> None:
+    """NLMS: one normalised update equals a plain one with lr / (1 + |z|^2), z = [h; xs; 1]."""
+    lr = 0.2
+    plain = NeuralFeedforward(cfg(learning_rate=lr, leakage=0.0), 1)
+    x = np.array([[0.3, -0.2, 0.5, 0.1]])
+    state = random_state(plain.config, 1, seed=4)
+    plain.load_state_dict(state)
+    plain.forward(x)
+    z_sq = 1.0 + float(np.sum(plain._z**2))  # regressor of the output layer
+    scaled = NeuralFeedforward(cfg(learning_rate=lr / z_sq, leakage=0.0), 1)
+    norm = NeuralFeedforward(cfg(learning_rate=lr, leakage=0.0, normalized=True), 1)
+    for net in (scaled, norm):
+        net.load_state_dict(state)
+        net.forward(x)
+        net.update(np.array([[1.5, -0.7]]), np.array([True]))
+    a, b = scaled.state_dict(), norm.state_dict()
+    for k in a:
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-12, atol=1e-15, err_msg=k)
+    assert not np.allclose(a["W2"], state["W2"])
 
 
 # --- config validation -----------------------------------------------------------------------
