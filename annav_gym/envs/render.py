@@ -39,7 +39,7 @@ class Renderer:
 
     def _frame(self, env: Any) -> None:
         n = int(60.0 / env.control_dt)
-        pts = env.task.reference.ensure(n)[0, :n, :2]
+        pts = env.task.references[0].ensure(n)[:n, :2]
         lo, hi = pts.min(axis=0) - 0.8, pts.max(axis=0) + 0.8
         self.scale = (_SIZE_PX - 20) / float(max(hi - lo))
         self.centre = 0.5 * (lo + hi)
@@ -53,7 +53,7 @@ class Renderer:
     def draw(self, env: Any) -> np.ndarray | None:
         """Render one frame; returns an (H, W, 3) uint8 array in ``rgb_array`` mode."""
         pg = self.pygame
-        key = id(env.task.reference)
+        key = id(env.task.references[0])
         if key != self._frame_key:
             self._frame(env)
             self._frame_key = key
@@ -79,7 +79,7 @@ class Renderer:
             self._px(np.array([x + cs * hl, y + sn * hl])),
             3,
         )
-        ref = env.task.reference.rows[env.step_count]
+        ref = env.task.table[0, env.step_count]
         pg.draw.circle(surf, _REF, self._px(ref[:2]), 5)
         if self.mode == "human":
             self.screen.blit(surf, (0, 0))

@@ -264,7 +264,7 @@ class ReferenceTable:
         self.ensure(chunk)
 
     def ensure(self, n_rows: int) -> np.ndarray:
-        """Make sure rows ``0 .. n_rows - 1`` exist; returns the (1, T, 7) table view."""
+        """Make sure rows ``0 .. n_rows - 1`` exist; returns all rows (T, 7)."""
         if n_rows > self.rows.shape[0]:
             start = self.rows.shape[0]
             stop = max(n_rows, start + self.chunk)
@@ -276,15 +276,17 @@ class ReferenceTable:
                     "or a non-positive reference speed v_r (must be > 0)"
                 )
             self.rows = np.concatenate([self.rows, new])
-            self._view = self.rows[None]
-        return self._view
+        return self.rows
 
 
 class TrackingTask:
-    """Owns one robot's reference, observation layout, reward and termination.
+    """Owns the references, observation layout, reward and termination of N robots.
+
+    The references of all robots are packed into one ``(N, T, 7)`` table for the kernel;
+    it grows (for every robot) when an episode outlives it.
 
     Args:
-        trajectory: The reference.
+        n: Number of robots.
         config: Task settings.
         control_dt: Control period [s].
         nominal_radius_m: Wheel radius the encoders assume [m].
@@ -294,105 +296,116 @@ class TrackingTask:
 
     def __init__(
         self,
-        trajectory: Trajectory,
+        n: int,
         config: TaskConfig,
         control_dt: float,
         nominal_radius_m: float,
         nominal_track_m: float,
         v_max: float,
     ) -> None:
-        self.config = config
-        self.control_dt = control_dt
+        self.n, self.config, self.control_dt = n, config, control_dt
         self.stride = max(1, round(config.preview_dt_s / control_dt))
+        self.span = self.stride * config.preview_points
         self.fields = observation_fields(config.preview_points, v_max)
         self.bound = np.array([b for _, _, b in self.fields])
         self.index = {name: k for k, (name, _, _) in enumerate(self.fields)}
         w = config.reward
-        self.const = np.array(
-            [
-                [
-                    nominal_radius_m,
-                    nominal_track_m,
-                    v_max,
-                    nominal_radius_m,
-                    nominal_track_m,
-                    w.position,
-                    w.heading,
-                    w.effort,
-                    w.smoothness,
-                    w.position_scale_m,
-                    config.lost_distance_m,
-                    self.stride,
-                    config.preview_points,
-                ]
-            ]
-        )
-        self.reference = ReferenceTable(trajectory, control_dt)
-        self.step_index = np.zeros(1, dtype=np.int64)
-        self.out = np.zeros((1, N_OUT))
+        row = [nominal_radius_m, nominal_track_m, v_max, nominal_radius_m, nominal_track_m,
+               w.position, w.heading, w.effort, w.smoothness, w.position_scale_m,
+               config.lost_distance_m, self.stride, config.preview_points]  # fmt: skip
+        self.const = np.tile(np.array(row), (n, 1))
+        self.references: list[ReferenceTable | None] = [None] * n
+        self.table = np.zeros((n, 0, 7))
+        self.step_index = np.zeros(n, dtype=np.int64)
+        self.out = np.zeros((n, N_OUT))
 
     @property
     def obs_dim(self) -> int:
         """Length of the observation vector."""
         return len(self.fields)
 
-    def set_trajectory(self, trajectory: Trajectory) -> None:
-        """Use a new reference (at reset)."""
-        self.reference = ReferenceTable(trajectory, self.control_dt)
+    def _grow(self, n_rows: int) -> None:
+        """Give the packed table at least ``n_rows`` rows per robot."""
+        n_rows = max(n_rows, 2 * self.table.shape[1], 1024 + self.span + 1)
+        table = np.zeros((self.n, n_rows, 7))
+        for i, ref in enumerate(self.references):
+            if ref is not None:
+                table[i] = ref.ensure(n_rows)[:n_rows]
+        self.table = table
 
-    def set_true_geometry(self, radius_m: float, track_m: float) -> None:
-        """The true wheel radius and track (for slip in ``info``; encoders keep nominal)."""
-        self.const[0, C["radius_true_m"]] = radius_m
-        self.const[0, C["track_true_m"]] = track_m
+    def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
+        """Robot ``i`` follows ``trajectory`` from control step 0 (at its reset)."""
+        ref = ReferenceTable(trajectory, self.control_dt)
+        self.references[i] = ref
+        if self.table.shape[1] == 0:
+            self._grow(0)
+        rows = self.table.shape[1]
+        self.table[i] = ref.ensure(rows)[:rows]
+        self.step_index[i] = 0
 
-    def start_pose(self, offset: np.ndarray) -> np.ndarray:
-        """Robot start pose: the reference start plus ``offset = [dx, dy, dtheta]``.
+    def set_true_geometry(self, i: int, radius_m: float, track_m: float) -> None:
+        """Robot ``i``'s true wheel radius and track (slip in ``info``; encoders keep nominal)."""
+        self.const[i, C["radius_true_m"]] = radius_m
+        self.const[i, C["track_true_m"]] = track_m
+
+    def start_pose(self, i: int, offset: np.ndarray) -> np.ndarray:
+        """Start pose of robot ``i``: its reference start plus ``offset = [dx, dy, dtheta]``.
 
         The offset is expressed in the reference's start frame (x along its heading).
         """
-        x, y, th = self.reference.rows[0, :3]
+        x, y, th = self.table[i, 0, :3]
         c, s = math.cos(th), math.sin(th)
-        return np.array(
-            [x + c * offset[0] - s * offset[1], y + s * offset[0] + c * offset[1], th + offset[2]]
-        )
+        return np.array([x + c * offset[0] - s * offset[1], y + s * offset[0] + c * offset[1],
+                         th + offset[2]])  # fmt: skip
 
     def observe(
         self,
-        step: int,
         kin: np.ndarray,
         wheel: np.ndarray,
         noise: np.ndarray,
         u_now: np.ndarray,
         u_prev: np.ndarray,
+        max_step: int,
     ) -> np.ndarray:
-        """Observation at control step ``step`` (also fills :attr:`out`)."""
-        self.step_index[0] = step
-        table = self.reference.ensure(step + self.stride * self.config.preview_points + 1)
-        obs = np.empty((1, self.obs_dim), dtype=np.float32)
+        """Observations (N, D) at the robots' current steps (also fills :attr:`out`).
+
+        Args:
+            kin: (N, 6) true kinematics.
+            wheel: (N, 4) wheel state.
+            noise: (N, 5) sensor noise.
+            u_now: (N, 2) command applied this step [V].
+            u_prev: (N, 2) the command before.
+            max_step: The largest entry of :attr:`step_index` (the caller tracks it).
+        """
+        if max_step + self.span >= self.table.shape[1]:
+            self._grow(max_step + self.span + 1)
+        obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
         observe(
             kin,
             wheel,
             noise,
             u_now,
             u_prev,
-            table,
+            self.table,
             self.step_index,
             self.const,
             self.bound,
             obs,
             self.out,
         )
-        return obs[0]
+        return obs
 
     @property
     def err(self) -> np.ndarray:
-        """(1, 3) true tracking error [e_x m, e_y m, e_theta rad] of the last observation."""
+        """(N, 3) true tracking error [e_x m, e_y m, e_theta rad] of the last observation."""
         return self.out[:, 0:3]
 
-    def reward(self) -> float:
-        """Weighted sum of the current reward terms."""
-        return float(self.out[0, 7])
+    @property
+    def reward(self) -> np.ndarray:
+        """(N,) weighted sum of the current reward terms."""
+        return self.out[:, 7]
 
-    def lost(self) -> bool:
-        """True position error beyond ``lost_distance_m``."""
-        return bool(self.out[0, 8] > 0.0)
+    @property
+    def lost(self) -> np.ndarray:
+        """(N,) bool: true position error beyond ``lost_distance_m``."""
+        return self.out[:, 8] > 0.0

@@ -21,16 +21,10 @@ import pymunk.batch as pb
 
 from annav_gym.params import RobotParams
 from annav_gym.physics import core
+from annav_gym.physics.batch_io import BodyIO
 
 ROBOT_COLLISION_TYPE = 1
 WALL_COLLISION_TYPE = 2
-_STATE_FIELDS = (
-    pb.BodyFields.ANGLE
-    | pb.BodyFields.POSITION
-    | pb.BodyFields.VELOCITY
-    | pb.BodyFields.ANGULAR_VELOCITY
-)
-_FORCE_FIELDS = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
 
 
 @dataclass(frozen=True)
@@ -118,22 +112,8 @@ class DiffDriveWorld:
         self.diag = np.zeros((self.n, core.N_DIAG))
         self.push = np.zeros((self.n, 3))
         self.collided = np.zeros(self.n, dtype=bool)
-        # pymunk.batch writes straight into our own arrays (numpy-owned memory keeps numba
-        # dispatch fast). Records cover every dynamic body; one spare record of capacity
-        # stops pymunk from reallocating memory it does not own.
-        probe = pb.Buffer()
-        pb.get_space_bodies(self.space, pb.BodyFields.ANGLE, probe)
-        n_total = len(memoryview(probe.float_buf()).cast("d"))
-        self._state_mem = np.zeros((n_total + 1) * 6)
-        self._state = self._state_mem[: n_total * 6].reshape(n_total, 6)
-        self._state_buf = pb.Buffer()
-        self._state_buf.set_float_buf(self._state_mem)
-        self._read_state()
-        if pb.ffi.cast("uintptr_t", self._state_buf._float_arr.arr) != self._state_mem.ctypes.data:
-            raise RuntimeError("pymunk.batch reallocated the state buffer")
-        self._force = np.zeros((n_total, 3))
-        self._force_buf = pb.Buffer()
-        self._force_buf.set_float_buf(self._force)
+        self.io = BodyIO(self.space)
+        self._force = self.io.force
         ids = pb.Buffer()
         pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, ids)
         order = list(memoryview(ids.int_buf()).cast("P"))[: self.n]
@@ -218,14 +198,13 @@ class DiffDriveWorld:
         r, b = prm.wheel.radius_m, 0.5 * prm.wheel.track_m
         self.wheel[k] = ((v - w * b) / r, (v + w * b) / r, 0.0, 0.0)
         self.push[k] = 0.0
+        self.diag[k] = 0.0
         self.collided[k] = False
         self.space.reindex_shapes_for_body(body)
 
     # ---------------------------------------------------------------- stepping
     def _read_state(self) -> np.ndarray:
-        self._state_buf.clear()
-        pb.get_space_bodies(self.space, _STATE_FIELDS, self._state_buf)
-        return self._state
+        return self.io.read()
 
     def step(self, volts: np.ndarray, n_substeps: int = 1) -> None:
         """Advance all robots by ``n_substeps`` physics steps with constant voltages.
@@ -246,7 +225,7 @@ class DiffDriveWorld:
                 self._force,
                 self.diag,
             )
-            pb.set_space_bodies(self.space, _FORCE_FIELDS, self._force_buf)
+            self.io.write_forces()
             self.space.step(self.physics_dt)
 
     # ---------------------------------------------------------------- read-out

@@ -168,3 +168,17 @@ def test_pickle_round_trip():
     drive(w, [3.0, 4.0], 0.5)
     drive(w2, [3.0, 4.0], 0.5)
     np.testing.assert_array_equal(w.kinematics(), w2.kinematics())
+
+
+def test_fast_and_public_batch_paths_agree_bitwise():
+    worlds = [DiffDriveWorld(pioneer_like(), n_robots=3, physics_dt=DT) for _ in range(2)]
+    assert worlds[0].io._fast is not None  # this pymunk exposes the internals
+    worlds[1].io._fast = None  # force pymunk.batch's public functions
+    volts = np.array([[3.0, 5.0], [6.0, -6.0], [12.0, 11.0]])
+    for w in worlds:
+        for k in range(3):
+            w.reset(k, (k * 5.0, 1.0, 0.2 * k))
+        for _ in range(50):
+            w.step(volts, 2)
+    np.testing.assert_array_equal(worlds[0].kinematics(), worlds[1].kinematics())
+    np.testing.assert_array_equal(worlds[0].wheel, worlds[1].wheel)
