@@ -1,0 +1,260 @@
+"""Shared tracking metrics, computed per episode from the ``info`` stream of the env.
+
+Any user of the environments gets the same numbers the benchmark reports::
+
+    rec = EpisodeRecorder(control_dt=env.unwrapped.control_dt, v_max=env.unwrapped.v_max)
+    obs, info = env.reset(seed=0)
+    rec.add(info)
+    while True:
+        obs, reward, terminated, truncated, info = env.step(agent(obs))
+        rec.add(info, terminated=terminated)
+        if terminated or truncated:
+            break
+    metrics = rec.metrics()
+
+The formulas are in ``docs/metrics.md`` and in :data:`METRIC_INFO`. Row 0 is the reset
+state, rows ``1..N`` the steps. Integrals use the rectangle rule over the steps
+(``sum over k = 1..N of x_k * dt``, ``dt`` = control period); the RMS/max of the
+position/heading/along/cross errors and the settling time also count row 0, every other
+metric only the steps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+SETTLING_BAND_M = 0.05
+"""Settling band of the position error [m] (see :func:`settling_time`)."""
+
+RECOVERY_HOLD_S = 1.0
+"""How long the error must stay inside its band to count as recovered/settled [s]."""
+
+
+@dataclass(frozen=True)
+class MetricInfo:
+    """What a metric means.
+
+    Attributes:
+        unit: SI unit ("-" for ratios and flags).
+        description: One line, with the formula.
+        lower_is_better: Direction for rankings.
+    """
+
+    unit: str
+    description: str
+    lower_is_better: bool = True
+
+
+METRIC_INFO: dict[str, MetricInfo] = {
+    "rms_pos_err_m": MetricInfo("m", "RMS of |p - p_r| over the episode"),
+    "iae_pos_err_m_s": MetricInfo("m s", "integral of |p - p_r| dt"),
+    "max_pos_err_m": MetricInfo("m", "max of |p - p_r|"),
+    "final_pos_err_m": MetricInfo("m", "|p - p_r| at the last step"),
+    "rms_heading_err_rad": MetricInfo("rad", "RMS of wrapped theta_r - theta"),
+    "iae_heading_err_rad_s": MetricInfo("rad s", "integral of |theta_r - theta| dt"),
+    "max_heading_err_rad": MetricInfo("rad", "max of |theta_r - theta|"),
+    "rms_along_track_err_m": MetricInfo("m", "RMS of the error along the reference heading"),
+    "rms_cross_track_err_m": MetricInfo("m", "RMS of the error normal to the reference heading"),
+    "settling_time_s": MetricInfo(
+        "s",
+        f"first time after which |p - p_r| <= {SETTLING_BAND_M} m to the end "
+        "(episode length if never)",
+    ),
+    "settled": MetricInfo(
+        "-", "1 if |p - p_r| stayed in the settling band for the last 1 s", False
+    ),
+    "rms_v_err_mps": MetricInfo("m/s", "RMS of v_r - v (true v)"),
+    "rms_w_err_radps": MetricInfo("rad/s", "RMS of w_r - w (true w)"),
+    "rms_eta_err": MetricInfo("mixed", "RMS of ||eta_r - eta|| (m/s and rad/s, as the paper)"),
+    "rms_eta_c_err": MetricInfo(
+        "mixed", "RMS of ||eta_c - eta|| (paper fig. 7; agents that produce eta_c)"
+    ),
+    "control_effort_v2s": MetricInfo("V^2 s", "integral of U_l^2 + U_r^2 dt"),
+    "electrical_energy_j": MetricInfo("J", "sum over the steps of the supply energy U i dt"),
+    "saturation_share": MetricInfo("-", "share of steps with a wheel voltage at +/- V_max"),
+    "action_rate_v_per_s": MetricInfo("V/s", "mean of |U_k - U_(k-1)| / dt over both wheels"),
+    "rms_slip_long_mps": MetricInfo("m/s", "RMS longitudinal wheel slip r omega - v_contact"),
+    "rms_slip_lat_mps": MetricInfo("m/s", "RMS lateral slip velocity at the axle"),
+    "success": MetricInfo("-", "1 if never lost and never collided", False),
+    "episode_length_s": MetricInfo("s", "simulated time of the episode", False),
+    "fb_share": MetricInfo("-", "mean |U_fb| / |u| over the episode (adaptive agents)"),
+    "fb_share_last_half": MetricInfo("-", "mean |U_fb| / |u| over the last half"),
+    "recovery_time_s": MetricInfo(
+        "s",
+        "after the first scheduled parameter change: time until |p - p_r| stays within "
+        "max(band, 1.5 x its RMS over the 2 s before) for 1 s (time left if never)",
+    ),
+}
+"""Every metric the recorder can produce (units also in the names)."""
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
+
+
+def settling_time(err: np.ndarray, dt: float, band: float = SETTLING_BAND_M) -> float:
+    """First sample time from which ``err`` stays ``<= band`` until the end [s].
+
+    ``err[k]`` is the error at ``t = k dt``; the result is ``(j + 1) * dt`` with ``j`` the
+    last sample outside the band (0 if none), capped at the series length
+    ``(len(err) - 1) * dt``, which is also returned if the last sample is outside (never
+    settled).
+    """
+    return _settling_index(err, band) * dt
+
+
+def _settling_index(err: np.ndarray, band: float) -> int:
+    outside = np.flatnonzero(err > band)
+    if outside.size == 0:
+        return 0
+    return int(min(outside[-1] + 1, len(err) - 1))
+
+
+def recovery_time(
+    err: np.ndarray,
+    dt: float,
+    t_change: float,
+    band: float = SETTLING_BAND_M,
+    hold_s: float = RECOVERY_HOLD_S,
+) -> float:
+    """Time after ``t_change`` until ``err`` stays within its band for ``hold_s`` [s].
+
+    ``err[k]`` is the error at ``t = k dt`` and ``k0 = round(t_change / dt)``. The band is
+    ``max(band, 1.5 * RMS(err[k0 - round(2 / dt) : k0]))`` (the samples of the 2 s before
+    ``t_change``, fewer if the series is shorter). The result is ``(j - k0) * dt`` for the
+    first ``j >= k0`` such that ``err[j : j + round(hold_s / dt)]`` are all inside the band;
+    if there is none, the time left ``(len(err) - 1 - k0) * dt``; 0 if ``k0`` is past the
+    end. A hold run may start at ``k0`` itself, so an error that only leaves the band
+    later than ``hold_s`` after the change counts as recovered at once.
+    """
+    k0 = int(round(t_change / dt))
+    if k0 >= len(err):
+        return 0.0
+    pre = err[max(0, k0 - int(round(2.0 / dt))) : k0]
+    limit = max(band, 1.5 * _rms(pre)) if pre.size else band
+    hold = max(1, int(round(hold_s / dt)))
+    inside = err[k0:] <= limit
+    run = 0
+    for k, ok in enumerate(inside):
+        run = run + 1 if ok else 0
+        if run >= hold:
+            return float((k - hold + 1) * dt)
+    return float((len(err) - 1 - k0) * dt)
+
+
+class EpisodeRecorder:
+    """Collects the per-step ``info`` dicts of one episode and computes its metrics.
+
+    Args:
+        control_dt: Control period [s].
+        v_max: Voltage limit [V] (for the saturation share).
+        change_times_s: Times of scheduled parameter changes (for ``recovery_time_s``).
+    """
+
+    _KEYS = ("pose", "reference_pose", "e_p", "eta", "eta_r", "applied_voltage_v",
+             "wheel_slip_mps")  # fmt: skip
+
+    def __init__(
+        self, control_dt: float, v_max: float, change_times_s: tuple[float, ...] = ()
+    ) -> None:
+        if not (math.isfinite(control_dt) and control_dt > 0):
+            raise ValueError(f"control_dt must be > 0 s, got {control_dt!r}")
+        self.dt, self.v_max, self.change_times_s = control_dt, v_max, change_times_s
+        self.rows: dict[str, list[np.ndarray]] = {k: [] for k in self._KEYS}
+        self.energy: list[float] = []
+        self.terminal: dict[str, bool] = {"lost": False, "collided": False}
+        self.eta_c: list[np.ndarray] = []
+        self.fb_share: list[float] = []
+
+    def add(self, info: dict[str, Any], terminated: bool = False) -> None:
+        """Record one ``info`` (from ``reset`` first, then every ``step``)."""
+        for k in self._KEYS:
+            self.rows[k].append(np.array(info[k], dtype=np.float64))  # copy: buffers get reused
+        self.energy.append(float(info.get("electrical_energy_j", 0.0)))
+        self.terminal["lost"] |= bool(info.get("lost", False))
+        self.terminal["collided"] |= bool(info.get("collided", False))
+
+    def add_agent(
+        self,
+        eta_c: np.ndarray | None = None,
+        u_fb: np.ndarray | None = None,
+        u: np.ndarray | None = None,
+    ) -> None:
+        """Record the agent's internals for the step about to be taken (optional)."""
+        if eta_c is not None:
+            self.eta_c.append(np.array(eta_c, dtype=np.float64).reshape(2))
+        if u_fb is not None and u is not None:
+            u_norm = max(float(np.linalg.norm(u)), 1e-9)
+            self.fb_share.append(float(np.linalg.norm(u_fb)) / u_norm)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The recorded series as arrays (row 0 is the reset state)."""
+        return {k: np.array(v) for k, v in self.rows.items()}
+
+    def metrics(self) -> dict[str, float]:
+        """All applicable metrics of :data:`METRIC_INFO` (finite floats)."""
+        a, dt = self.arrays(), self.dt
+        if len(a["pose"]) < 2:
+            raise ValueError("an episode needs the reset info and at least one step")
+        e = a["e_p"]
+        pos = np.hypot(e[:, 0], e[:, 1])
+        head = np.abs(e[:, 2])
+        d = a["pose"][:, :2] - a["reference_pose"][:, :2]
+        th_r = a["reference_pose"][:, 2]
+        along = d[:, 0] * np.cos(th_r) + d[:, 1] * np.sin(th_r)
+        cross = -d[:, 0] * np.sin(th_r) + d[:, 1] * np.cos(th_r)
+        steps = slice(1, None)  # what the actions caused
+        eta_err = a["eta_r"][steps] - a["eta"][steps]
+        u = a["applied_voltage_v"][steps]
+        du = np.diff(a["applied_voltage_v"], axis=0)
+        slip = a["wheel_slip_mps"][steps]
+        n = len(pos) - 1
+        t_len = n * dt
+        k_settle = _settling_index(pos, SETTLING_BAND_M)
+        out = {
+            "rms_pos_err_m": _rms(pos),
+            "iae_pos_err_m_s": float(np.sum(pos[steps]) * dt),
+            "max_pos_err_m": float(pos.max()),
+            "final_pos_err_m": float(pos[-1]),
+            "rms_heading_err_rad": _rms(head),
+            "iae_heading_err_rad_s": float(np.sum(head[steps]) * dt),
+            "max_heading_err_rad": float(head.max()),
+            "rms_along_track_err_m": _rms(along),
+            "rms_cross_track_err_m": _rms(cross),
+            "settling_time_s": k_settle * dt,
+            # in samples: a float comparison of times fails on round-off (0.2 > 1.2 - 1.0)
+            "settled": float(n - k_settle >= max(1, round(RECOVERY_HOLD_S / dt))),
+            "rms_v_err_mps": _rms(eta_err[:, 0]),
+            "rms_w_err_radps": _rms(eta_err[:, 1]),
+            "rms_eta_err": _rms(np.linalg.norm(eta_err, axis=1)),
+            "control_effort_v2s": float(np.sum(u**2) * dt),
+            # steps only: the reset info may carry the previous episode's last step
+            "electrical_energy_j": float(np.sum(self.energy[1:])),
+            "saturation_share": float(
+                np.mean(np.any(np.abs(u) >= self.v_max * (1 - 1e-9), axis=1))
+            ),
+            "action_rate_v_per_s": float(np.mean(np.abs(du)) / dt),
+            "rms_slip_long_mps": _rms(slip[:, :2]),
+            "rms_slip_lat_mps": _rms(slip[:, 2]),
+            "success": float(not (self.terminal["lost"] or self.terminal["collided"])),
+            "episode_length_s": t_len,
+        }
+        if self.eta_c:
+            eta_c = np.array(self.eta_c)[: len(eta_err)]
+            out["rms_eta_c_err"] = _rms(
+                np.linalg.norm(eta_c - a["eta"][1 : len(eta_c) + 1], axis=1)
+            )
+        if self.fb_share:
+            share = np.array(self.fb_share)
+            out["fb_share"] = float(share.mean())
+            out["fb_share_last_half"] = float(share[len(share) // 2 :].mean())
+        if self.change_times_s:
+            out["recovery_time_s"] = recovery_time(pos, dt, min(self.change_times_s))
+        bad = [k for k, v in out.items() if not math.isfinite(v)]
+        if bad:
+            raise FloatingPointError(f"non-finite metrics {bad}")
+        return out
