@@ -1,15 +1,126 @@
 """``annav-bench``: the benchmark command line.
 
-Sub-commands are added as their issues land; each imports its heavy dependencies (torch,
-SB3) only when it runs, so ``annav-bench --help`` starts fast.
+Sub-commands import their heavy dependencies (torch, SB3, matplotlib) only when they run,
+so ``annav-bench --help`` and ``annav-bench list`` start fast.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
+import sys
+import time
 from collections.abc import Sequence
+from pathlib import Path
 
 from annav_gym import __version__
+
+QUICK_SCENARIOS = ("nominal-circle", "nominal-figure-eight", "payload-x2")
+QUICK_STEPS = 500
+DEFAULT_SEEDS = "0-4"
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"`` -> [0, 1, 2, 3, 4]; ``"1,5,9"`` -> [1, 5, 9]; mixed forms allowed."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            if "-" in part.strip()[1:]:
+                lo, hi = part.split("-", 1)
+                seeds.extend(range(int(lo), int(hi) + 1))
+            elif part.strip():
+                seeds.append(int(part))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"seeds must look like '0-4' or '1,5,9', got {text!r}"
+        ) from None
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"seeds must be distinct integers >= 0, got {text!r}")
+    return seeds
+
+
+def _names(values: list[str] | None) -> list[str]:
+    return [n for v in values or [] for n in v.split(",") if n]
+
+
+def _list(args: argparse.Namespace) -> int:
+    from benchmarks.agents import AGENTS
+    from benchmarks.scenarios import all_scenarios
+
+    print(f"Scenarios (suite {args.suite}):")
+    for s in all_scenarios(args.suite):
+        print(f"  {s.name:24s} [{', '.join(s.tags)}] {s.description}")
+    print("\nAgents:")
+    for spec in AGENTS.values():
+        flag = "" if spec.default else " (not run by default)"
+        print(f"  {spec.name:24s} {spec.description}{flag}")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from benchmarks import report, runner, scenarios
+    from benchmarks.agents import default_agents
+
+    agents = _names(args.agents) or default_agents()
+    names, tags = _names(args.scenarios), _names(args.tags)
+    if args.quick and not (names or tags):
+        names = list(QUICK_SCENARIOS)
+    chosen = scenarios.select(names, tags, suite=args.suite)
+    seeds = (
+        args.seeds
+        if args.seeds is not None
+        else ([0] if args.quick else parse_seeds(DEFAULT_SEEDS))
+    )
+    out = Path(args.out or ("results/quick" if args.quick else "results/default"))
+    if args.fresh and out.exists():
+        shutil.rmtree(out)
+    t0 = time.perf_counter()
+    try:
+        ran = runner.run_benchmark(
+            agents,
+            chosen,
+            seeds,
+            out,
+            workers=args.workers,
+            steps=QUICK_STEPS if args.quick else None,
+            progress=not args.no_progress,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: finished episodes are in {out}; rerun the same command to resume",
+            file=sys.stderr,
+        )
+        return 130
+    print(
+        f"{ran} episodes run in {time.perf_counter() - t0:.1f} s; results in {out}", file=sys.stderr
+    )
+    print(report.report(out, plots=not args.no_plots))
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from benchmarks import report
+
+    print(
+        report.report(
+            Path(args.run_dir),
+            Path(args.out) if args.out else None,
+            plots=not args.no_plots,
+            metric=args.metric,
+        )
+    )
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from benchmarks.paper_figures import reproduce_paper
+
+    out = Path(args.out)
+    numbers = reproduce_paper(out, seconds=args.seconds)
+    print(f"figures and paper_reproduction.md written to {out}")
+    for key, value in numbers.items():
+        print(f"  {key:32s} {value:.4g}")
+    return 0
 
 
 def _perf(args: argparse.Namespace) -> int:
@@ -26,9 +137,52 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"annav-bench {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    perf = sub.add_parser("perf", help="measure env/agent steps per second against peers")
-    perf.add_argument("suites", nargs="*", default=["all"], help="env, agent, ... or all")
-    perf.set_defaults(func=_perf)
+
+    p = sub.add_parser("list", help="list scenarios and agents")
+    p.add_argument("--suite", default="v1")
+    p.set_defaults(func=_list)
+
+    p = sub.add_parser("run", help="run agents x scenarios x seeds and print the table")
+    p.add_argument("--agents", nargs="*", help="agent names (default: all default agents)")
+    p.add_argument("--scenarios", nargs="*", help="scenario names (default: the whole suite)")
+    p.add_argument("--tags", nargs="*", help="select scenarios by tag (e.g. perturbed)")
+    p.add_argument("--suite", default="v1", help="scenario suite version (default v1)")
+    p.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        default=None,
+        help=f"episode seeds, e.g. 0-4 or 1,5,9 (default {DEFAULT_SEEDS})",
+    )
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument(
+        "--out",
+        help="run directory (default results/default or results/quick); an existing one is resumed",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"smoke run: {', '.join(QUICK_SCENARIOS)}, seed 0, {QUICK_STEPS} steps",
+    )
+    p.add_argument("--fresh", action="store_true", help="delete the run directory first")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-plots", action="store_true", help="tables only")
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("report", help="re-render tables and plots from a run directory")
+    p.add_argument("run_dir")
+    p.add_argument("--out", help="report directory (default RUN_DIR/report)")
+    p.add_argument("--metric", default="rms_pos_err_m", help="metric of the printed table")
+    p.add_argument("--no-plots", action="store_true")
+    p.set_defaults(func=_report)
+
+    p = sub.add_parser("reproduce-paper", help="write the paper's figures 2-8 from our runs")
+    p.add_argument("--out", default="results/paper", help="output directory")
+    p.add_argument("--seconds", type=float, default=30.0, help="episode length [s]")
+    p.set_defaults(func=_reproduce)
+
+    p = sub.add_parser("perf", help="measure env/agent steps per second against peers")
+    p.add_argument("suites", nargs="*", default=["all"], help="env, agent, neural or all")
+    p.set_defaults(func=_perf)
     return parser
 
 
@@ -39,4 +193,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not hasattr(args, "func"):
         parser.print_help()
         return 0
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except ValueError as exc:  # bad names, mismatching run directory, ...
+        parser.exit(2, f"annav-bench: error: {exc}\n")

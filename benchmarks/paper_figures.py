@@ -1,0 +1,491 @@
+"""``annav-bench reproduce-paper``: figures 2-8 of Dragoicea, Dumitrache & Constantin.
+
+Runs the paper's controller (:class:`agents.paper.KanayamaPIDNeuralAgent`, outer law eq 6 +
+PID + online neural feed-forward) and its PID-only ablation in closed loop with
+``annav/Tracking-v0``, draws the section-5 figures (PNG and PDF) plus one on the Lyapunov
+function of eq 7, and writes the numbers behind them to ``paper_reproduction.md`` and
+``paper_numbers.json``.
+
+The paper names neither its reference trajectory nor its robot. Here every figure uses the
+figure-eight (Gerono lemniscate, half-width 1.5 m, mean speed 0.4 m/s) on the default
+Pioneer 3-DX-class robot (:func:`annav_gym.params.pioneer_like`): its speeds vary, so the
+velocity loops have something to track, and both fig-6 starts converge on it within about
+a second. On the 1 m circle the fig-6a gains need about 11 s to get below 5 cm.
+
+Sampling: state series (pose, errors, ``eta``, V) have ``N + 1`` samples at ``t_s``;
+command series (``eta_c``, ``u``...) have ``N``, the one of step ``k`` computed from the
+state at ``t_s[k]``. The velocity error of step ``k`` is ``eta_c[k] - eta[k + 1]``: the
+command against the velocity reached at the end of the control period it was applied in.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.base import AgentContext
+from agents.kanayama import PaperGains, lyapunov_paper, lyapunov_paper_dot
+from agents.paper import KanayamaPIDAgent, KanayamaPIDNeuralAgent, NeuralSettings, PaperAgentConfig
+from annav_gym.envs.tracking import TrackingEnv
+from annav_gym.params import pioneer_like
+from annav_gym.perturbations import Perturbations
+
+AGENTS = {"pid": KanayamaPIDAgent, "paper": KanayamaPIDNeuralAgent}
+"""Agent names of :func:`run_episode`: PID only, and the paper (PID + neural feed-forward)."""
+
+CASES = {
+    "a": ((0.3, 0.0, math.radians(-5.0)), PaperGains(2.3, 0.3, 3.8)),
+    "b": ((0.0, 0.1, math.radians(-10.0)), PaperGains(5.0, 5.0, 0.1)),
+}
+"""The paper's fig-6 cases: initial offset ``q0 = [dx m, dy m, dtheta rad]`` and gains ``K``."""
+
+TRAJECTORY = "figure_eight"
+TRAJECTORY_KWARGS: dict[str, Any] = {"size": 1.5, "speed": 0.4}
+FIGURES = tuple(
+    "fig2_velocity_pid fig3_velocity_feedforward fig4_motor_voltages fig5_velocity_errors "
+    "fig6_trajectory fig7_error_norm fig8_position_errors fig_lyapunov".split()
+)
+"""File stems written by :func:`reproduce_paper` (each as ``.png`` and ``.pdf``)."""
+
+
+@dataclass(frozen=True, eq=False)
+class PaperRun:
+    """The recorded series of one closed-loop episode (SI units, see the module docstring).
+
+    Attributes:
+        agent, trajectory, q0, gains: What was run (``q0 = [dx m, dy m, dtheta rad]``).
+        control_dt: Control period [s].
+        terminated: Whether the episode ended early (robot lost or collided).
+        t_s: (N+1,) sample times [s] of the state series.
+        pose, reference_pose, e_p: (N+1, 3) true ``q``, ``q_r`` and error (eq 2).
+        eta, eta_r: (N+1, 2) robot and reference velocities ``[v, w]``.
+        wheel_speeds_radps: (N+1, 2) ``[omega_l, omega_r]``.
+        lyapunov: (N+1,) V of eq 7 at ``e_p``.
+        lyapunov_dot: (N+1,) exact dV/dt along the error dynamics with the robot's ``eta``.
+        eta_c: (N, 2) velocity command ``[v_c, w_c]`` of the outer law (eq 6).
+        u, u_fb, u_ff: (N, 2) voltages ``[U_l, U_r]`` sent, PID part, neural part (zero
+            for ``"pid"``).
+        applied_voltage_v: (N, 2) voltages the motors got (after supply clipping).
+    """
+
+    agent: str
+    trajectory: str
+    q0: tuple[float, float, float]
+    gains: PaperGains
+    control_dt: float
+    terminated: bool
+    t_s: np.ndarray
+    pose: np.ndarray
+    reference_pose: np.ndarray
+    e_p: np.ndarray
+    eta: np.ndarray
+    eta_r: np.ndarray
+    wheel_speeds_radps: np.ndarray
+    lyapunov: np.ndarray
+    lyapunov_dot: np.ndarray
+    eta_c: np.ndarray
+    u: np.ndarray
+    u_fb: np.ndarray
+    u_ff: np.ndarray
+    applied_voltage_v: np.ndarray
+
+    @property
+    def velocity_error(self) -> np.ndarray:
+        """(N, 2) ``eta_c[k] - eta[k + 1]`` [m/s, rad/s]."""
+        return self.eta_c - self.eta[1:]
+
+    @property
+    def position_error(self) -> np.ndarray:
+        """(N+1,) distance from the reference point ``||[e_x, e_y]||`` [m]."""
+        return np.hypot(self.e_p[:, 0], self.e_p[:, 1])
+
+
+def run_episode(
+    agent: str,
+    trajectory: str,
+    q0: Sequence[float],
+    gains: PaperGains,
+    seconds: float = 30.0,
+    perturbations: Perturbations | None = None,
+    seed: int = 0,
+    trajectory_kwargs: dict[str, Any] | None = None,
+) -> PaperRun:
+    """Run one episode of ``agent`` on ``annav/Tracking-v0`` and record its series.
+
+    Args:
+        agent: ``"pid"`` (:class:`KanayamaPIDAgent`) or ``"paper"``
+            (:class:`KanayamaPIDNeuralAgent`).
+        trajectory: Trajectory name (:data:`annav_gym.trajectories.TRAJECTORIES`).
+        q0: Initial offset ``[dx m, dy m, dtheta rad]`` in the reference start frame.
+        gains: ``K = [k1, k2, k3]`` of eq 6.
+        seconds: Episode length [s] (rounded to whole control periods).
+        perturbations: Perturbations of the true robot (none by default).
+        seed: Seeds the env reset and the network initialisation.
+        trajectory_kwargs: Parameters of the trajectory.
+
+    Returns:
+        The recorded run; shorter than ``seconds`` if the episode terminated.
+
+    Raises:
+        ValueError: For an unknown agent or a non-positive duration.
+    """
+    if agent not in AGENTS:
+        raise ValueError(f"agent must be one of {sorted(AGENTS)}, got {agent!r}")
+    if not seconds > 0:
+        raise ValueError(f"seconds must be > 0, got {seconds!r}")
+    env = TrackingEnv(
+        trajectory=trajectory, trajectory_kwargs=trajectory_kwargs, perturbations=perturbations
+    )  # unwrapped: the loop below, not a TimeLimit, sets the episode length
+    n_steps = max(1, round(seconds / env.control_dt))
+    ctx = AgentContext.from_env(env)
+    config = PaperAgentConfig(paper_gains=gains, neural=NeuralSettings(seed=seed))
+    controller = AGENTS[agent](ctx, config, record_trace=True)
+    obs, info = env.reset(seed=seed, options={"initial_offset": [float(x) for x in q0]})
+    infos, terminated = [info], False
+    for k in range(n_steps):
+        action, _ = controller.predict(obs, episode_start=np.array([k == 0]))
+        obs, _, terminated, _, info = env.step(action)
+        infos.append(info)
+        if terminated:
+            break
+    env.close()
+
+    def state(key: str) -> np.ndarray:
+        return np.array([i[key] for i in infos], dtype=np.float64)
+
+    def command(key: str) -> np.ndarray:
+        return np.array([t[key][0] if key in t else np.zeros(2) for t in controller.trace])
+
+    e_p, eta, eta_r = state("e_p"), state("eta"), state("eta_r")
+    return PaperRun(
+        agent=agent,
+        trajectory=trajectory,
+        q0=(float(q0[0]), float(q0[1]), float(q0[2])),
+        gains=gains,
+        control_dt=ctx.control_dt,
+        terminated=bool(terminated),
+        t_s=ctx.control_dt * np.arange(len(infos)),
+        pose=state("pose"),
+        reference_pose=state("reference_pose"),
+        e_p=e_p,
+        eta=eta,
+        eta_r=eta_r,
+        wheel_speeds_radps=state("wheel_speeds_radps"),
+        lyapunov=lyapunov_paper(e_p, gains),
+        lyapunov_dot=lyapunov_paper_dot(e_p, eta_r, eta, gains),
+        eta_c=command("eta_c"),
+        u=command("u"),
+        u_fb=command("u_fb"),
+        u_ff=command("u_ff"),
+        applied_voltage_v=np.array([i["applied_voltage_v"] for i in infos[1:]]),
+    )
+
+
+# ------------------------------------------------------------------------- numbers
+def _rms(x: np.ndarray) -> float:
+    """Root mean square of the values (1-D) or of the rows' norms (2-D)."""
+    return float(np.sqrt(np.mean(x**2 if x.ndim == 1 else np.sum(x**2, axis=1))))
+
+
+def _fb_share(run: PaperRun, window: slice) -> float:
+    """Mean ``||U_fb||`` over mean ``||u||`` in a window of steps."""
+    fb = np.linalg.norm(run.u_fb[window], axis=1).mean()
+    return float(fb / max(np.linalg.norm(run.u[window], axis=1).mean(), 1e-12))
+
+
+def _numbers(runs: dict[str, PaperRun]) -> dict[str, float]:
+    """The key numbers behind the figures and the claims (see :func:`reproduce_paper`)."""
+    out: dict[str, float] = {}
+    for name in ("pid", "ff", "pid_circle", "ff_circle"):
+        err = runs[name].velocity_error
+        out[f"rms_vel_err_{name}"] = _rms(err)
+        out[f"rms_v_err_{name}_mps"] = _rms(err[:, 0])
+        out[f"rms_w_err_{name}_radps"] = _rms(err[:, 1])
+    ff, five = runs["ff"], round(5.0 / runs["ff"].control_dt)
+    for part in ("u", "u_fb", "u_ff"):
+        out[f"max_abs_{part}_v"] = float(np.abs(getattr(ff, part)).max())
+    out["fb_share_first_5s"] = _fb_share(ff, slice(0, five))
+    out["fb_share_last_5s"] = _fb_share(ff, slice(-five, None))
+    out["fig6a_final_pos_err_pid_m"] = float(runs["pid"].position_error[-1])
+    for c in ("a", "b"):
+        run = runs[c]
+        pos, below = run.position_error, np.flatnonzero(run.position_error < 0.05)
+        out[f"fig6{c}_initial_pos_err_m"] = float(pos[0])
+        out[f"fig6{c}_final_pos_err_m"] = float(pos[-1])
+        out[f"fig6{c}_max_pos_err_m"] = float(pos.max())
+        out[f"fig6{c}_time_below_5cm_s"] = float(run.t_s[below[0]]) if below.size else math.nan
+        norm = np.linalg.norm(run.velocity_error, axis=1)
+        out[f"max_eta_c_err_after_2s_{c}"] = float(norm[run.t_s[:-1] >= 2.0 - 1e-9].max())
+        out[f"max_V_{c}"] = float(run.lyapunov.max())
+        out[f"final_V_{c}"] = float(run.lyapunov[-1])
+        out[f"max_dVdt_{c}"] = float(run.lyapunov_dot.max())
+        out[f"share_dVdt_pos_{c}"] = float(np.mean(run.lyapunov_dot > 0.0))
+        # the same with perfect velocity tracking (eta = eta_c): only eq 8's omitted term
+        ideal = lyapunov_paper_dot(run.e_p[:-1], run.eta_r[:-1], run.eta_c, run.gains)
+        out[f"share_dVdt_pos_ideal_{c}"] = float(np.mean(ideal > 0.0))
+    out["claim_ff_beats_pid"] = float(out["rms_vel_err_ff"] < out["rms_vel_err_pid"])
+    worst = max(out["max_eta_c_err_after_2s_a"], out["max_eta_c_err_after_2s_b"])
+    out["claim_error_norm_bounded"] = float(worst < 0.1)
+    out["claim_converges_both"] = float(
+        all(out[f"fig6{c}_final_pos_err_m"] < 0.1 * out[f"fig6{c}_initial_pos_err_m"] for c in "ab")
+    )
+    return out
+
+
+# ------------------------------------------------------------------------- figures
+Line = tuple[np.ndarray, np.ndarray, str, str]  # x, y, matplotlib format, label
+_VEL = ((0, "v", "m/s"), (1, r"\omega", "rad/s"))
+
+
+def _save(fig: Any, out_dir: Path, stem: str) -> None:
+    """Write ``stem.png`` and ``stem.pdf`` and release the figure."""
+    for ext in ("png", "pdf"):
+        fig.savefig(out_dir / f"{stem}.{ext}", dpi=120)
+    fig.clf()
+
+
+def _panels(title: str, panels: Sequence[tuple[str, Sequence[Line]]]) -> tuple[Any, Any]:
+    """One column of time plots, one per ``(ylabel, lines)``; returns the figure and axes."""
+    from matplotlib.figure import Figure  # pyplot-free: Agg canvas, no global state
+
+    fig = Figure(figsize=(7.5, 0.8 + 2.4 * len(panels)), layout="constrained")
+    axes = fig.subplots(len(panels), 1, squeeze=False)[:, 0]
+    for ax, (ylabel, lines) in zip(axes, panels, strict=True):
+        for x, y, fmt, label in lines:
+            ax.plot(x, y, fmt, label=label, lw=1.1)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best", ncol=min(3, len(lines)), framealpha=0.8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    return fig, axes
+
+
+def _case_label(run: PaperRun, tex: bool = True) -> str:
+    """``q0 = [...], K = [...]`` of a run."""
+    (x, y, th), g = run.q0, run.gains
+    q0 = "$q_0$" if tex else "q0"
+    return (
+        f"{q0} = [{x:g} m, {y:g} m, {math.degrees(th):g} deg], K = [{g.k1:g}, {g.k2:g}, {g.k3:g}]"
+    )
+
+
+def _figures(runs: dict[str, PaperRun], out_dir: Path) -> None:
+    """Write every figure of :data:`FIGURES`."""
+    from matplotlib.figure import Figure
+
+    pid, ff, cases = runs["pid"], runs["ff"], {c: runs[c] for c in "ab"}
+    titles = (
+        "Fig. 2  Velocity control: PID control",
+        "Fig. 3  Velocity control: feed-forward control",
+    )
+    for run, title, stem in zip((pid, ff), titles, FIGURES, strict=False):
+        t = run.t_s
+        panels = [
+            (f"${s}$ [{unit}]", [
+                (t[:-1], run.eta_c[:, i], "-", f"${s}_c$ (command)"),
+                (t, run.eta[:, i], "--", f"${s}$ (robot)"),
+                (t, run.eta_r[:, i], ":", f"${s}_r$ (reference)"),
+            ])
+            for i, s, unit in _VEL
+        ]  # fmt: skip
+        _save(_panels(title, panels)[0], out_dir, stem)
+    tc = ff.t_s[:-1]
+    panels = [
+        (f"$U_{w}$ [V]", [
+            (tc, ff.u[:, i], "-", f"$U_{w} = U_{{fb}} + U_{{ff}}$"),
+            (tc, ff.u_fb[:, i], "-", "$U_{fb}$ (PID)"),
+            (tc, ff.u_ff[:, i], "-", "$U_{ff}$ (neural)"),
+        ])
+        for i, w in enumerate("lr")
+    ]  # fmt: skip
+    title = "Fig. 4  Feed-forward control: dc motor voltages (left, right wheel)"
+    _save(_panels(title, panels)[0], out_dir, FIGURES[2])
+    panels = [
+        (f"${s}_c - {s}$ [{unit}]", [
+            (tc, pid.velocity_error[:, i], "-", "PID only"),
+            (tc, ff.velocity_error[:, i], "-", "PID + neural feed-forward"),
+        ])
+        for i, s, unit in _VEL
+    ]  # fmt: skip
+    _save(_panels("Fig. 5  Errors on velocities", panels)[0], out_dir, FIGURES[3])
+
+    fig = Figure(figsize=(11.0, 5.8), layout="constrained")
+    for ax, (c, run) in zip(fig.subplots(1, 2), cases.items(), strict=True):
+        ax.plot(*run.reference_pose[:, :2].T, "--", color="grey", label="reference $q_r$")
+        ax.plot(*run.pose[:, :2].T, lw=1.2, label="robot $q$")
+        ax.plot(*run.pose[0, :2], "o", color="C3", label="robot start")
+        ax.plot(*run.reference_pose[0, :2], "x", color="k", label="reference start")
+        ax.set(xlabel="x [m]", ylabel="y [m]", aspect="equal")
+        ax.set_title(f"{c}) {_case_label(run)}", fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle("Fig. 6  Trajectory tracking (PID + neural feed-forward)")
+    _save(fig, out_dir, FIGURES[4])
+
+    def norm(c: str, t0: float = 0.0) -> Line:
+        run = cases[c]
+        keep = run.t_s[:-1] >= t0 - 1e-9
+        y = np.linalg.norm(run.velocity_error, axis=1)
+        return run.t_s[:-1][keep], y[keep], "-", f"{c}) {_case_label(run)}"
+
+    panels = [
+        (r"$\|\eta_c - \eta\|$", [norm(c) for c in cases]),
+        (r"$\|\eta_c - \eta\|$ after 2 s", [norm(c, 2.0) for c in cases]),
+    ]
+    title = r"Fig. 7  Error norm $\|e_c\|$, $e_c = \eta_c - \eta$ [m/s, rad/s]"
+    _save(_panels(title, panels)[0], out_dir, FIGURES[5])
+    errs = [("$e_x$ [m]", 1.0), ("$e_y$ [m]", 1.0), (r"$e_\theta$ [deg]", 180.0 / math.pi)]
+    panels = [
+        (label, [(r.t_s, k * r.e_p[:, i], "-", f"{c})") for c, r in cases.items()])
+        for i, (label, k) in enumerate(errs)
+    ]
+    title = "Fig. 8  Positioning errors $e_p$ (fig. 6 cases a, b)"
+    _save(_panels(title, panels)[0], out_dir, FIGURES[6])
+
+    panels = [
+        ("V (eq. 7)", [(r.t_s, r.lyapunov, "-", f"{c}) V") for c, r in cases.items()]),
+        ("dV/dt [1/s]", [(r.t_s, r.lyapunov_dot, "-", f"{c}) dV/dt") for c, r in cases.items()]),
+    ]
+    title = "Eq. 7 along the fig. 6 runs (eq. 8 claims dV/dt <= 0; dots: dV/dt > 0)"
+    fig, axes = _panels(title, panels)
+    axes[0].set_yscale("log")
+    axes[1].set_yscale("symlog", linthresh=1e-5)
+    for i, (c, r) in enumerate(cases.items()):
+        up = r.lyapunov_dot > 0
+        label = f"{c}) dV/dt > 0: {100 * up.mean():.0f}% of samples"
+        axes[1].plot(r.t_s[up], r.lyapunov_dot[up], ".", ms=2.5, color=f"C{i}", label=label)
+    axes[1].legend(fontsize=8, loc="lower right", ncol=2)
+    _save(fig, out_dir, FIGURES[7])
+
+
+# ------------------------------------------------------------------------- report
+def _report(n: dict[str, float], runs: dict[str, PaperRun], seconds: float) -> str:
+    """The text of ``paper_reproduction.md``."""
+    rob, ff = pioneer_like(), runs["ff"]
+    vr, wr = ff.eta_r[:, 0], ff.eta_r[:, 1]
+    verdict = {k: "PASS" if n[k] else "FAIL" for k in n if k.startswith("claim_")}
+    lines = [
+        "# Reproduction of Dragoicea, Dumitrache & Constantin, section 5 (figs 2-8)",
+        "",
+        "The paper names neither its robot nor its reference trajectory; these are our choices.",
+        "",
+        f"- Robot: `pioneer_like`, the env default (Pioneer 3-DX class: "
+        f"{rob.chassis.mass_kg:g} kg, wheel radius {rob.wheel.radius_m:g} m, track "
+        f"{rob.wheel.track_m:g} m, {rob.motor.voltage_max_v:g} V supply); nominal, no "
+        "perturbations, seed 0.",
+        f"- Trajectory: `{TRAJECTORY}` for every figure (Gerono lemniscate, half-width "
+        f"{TRAJECTORY_KWARGS['size']} m, mean speed {TRAJECTORY_KWARGS['speed']} m/s, so v_r in "
+        f"[{vr.min():.3f}, {vr.max():.3f}] m/s and w_r in [{wr.min():.2f}, {wr.max():.2f}] "
+        "rad/s). Its speeds vary, so the velocity loops have work to do, and both fig-6 starts "
+        "converge on it (on a 1 m circle case a needs about 11 s to get within 5 cm).",
+        f"- Control period {ff.control_dt * 1e3:g} ms; episodes of {seconds:g} s.",
+        f"- Figs 2-5 use the fig-6a start and gains ({_case_label(ff, False)}); fig 2 PID "
+        "only (`KanayamaPIDAgent`), figs 3-4 PID + neural feed-forward "
+        "(`KanayamaPIDNeuralAgent`). Figs 6-8 use the latter: a) "
+        f"{_case_label(runs['a'], False)}; b) {_case_label(runs['b'], False)}.",
+        "- Velocity error of a step: its command eta_c against the velocity reached at its end.",
+        "",
+        "## Numbers behind the figures",
+        "",
+        f"- Figs 2, 3, 5: RMS of v_c - v {n['rms_v_err_pid_mps']:.4f} m/s (PID) vs "
+        f"{n['rms_v_err_ff_mps']:.4f} m/s (feed-forward); of w_c - w "
+        f"{n['rms_w_err_pid_radps']:.4f} vs {n['rms_w_err_ff_radps']:.4f} rad/s; of "
+        f"||eta_c - eta|| {n['rms_vel_err_pid']:.4f} vs {n['rms_vel_err_ff']:.4f}. For "
+        "contrast, on a 1 m circle at 0.4 m/s (constant eta_r, same start): "
+        f"{n['rms_vel_err_pid_circle']:.4f} (PID) vs {n['rms_vel_err_ff_circle']:.4f} "
+        "(feed-forward).",
+        f"- Fig 4: max |U| {n['max_abs_u_v']:.2f} V (|U_fb| {n['max_abs_u_fb_v']:.2f} V, "
+        f"|U_ff| {n['max_abs_u_ff_v']:.2f} V); feedback share mean||U_fb|| / mean||u|| "
+        f"{n['fb_share_first_5s']:.2f} in the first 5 s, {n['fb_share_last_5s']:.2f} in the "
+        "last 5 s.",
+    ]
+    for c in "ab":
+        lines.append(
+            f"- Figs 6-8, case {c}: position error {n[f'fig6{c}_initial_pos_err_m']:.3f} m at "
+            f"the start, {n[f'fig6{c}_final_pos_err_m']:.4f} m at the end (max "
+            f"{n[f'fig6{c}_max_pos_err_m']:.3f} m), below 5 cm after "
+            f"{n[f'fig6{c}_time_below_5cm_s']:.2f} s; fig 7: max ||eta_c - eta|| after 2 s "
+            f"{n[f'max_eta_c_err_after_2s_{c}']:.4f}."
+        )
+    lines.append(
+        "- The PID-only agent from the case-a start ends "
+        f"{n['fig6a_final_pos_err_pid_m']:.4f} m off the reference (feed-forward: "
+        f"{n['fig6a_final_pos_err_m']:.4f} m): the velocity lag shows in the path."
+    )
+    for c in "ab":
+        lines.append(
+            f"- Lyapunov, case {c}: max V {n[f'max_V_{c}']:.3g}, final V {n[f'final_V_{c}']:.3g};"
+            f" dV/dt > 0 at {100 * n[f'share_dVdt_pos_{c}']:.1f}% of the samples (max "
+            f"{n[f'max_dVdt_{c}']:.3g} 1/s), and at {100 * n[f'share_dVdt_pos_ideal_{c}']:.1f}% "
+            "with eta = eta_c at the same errors (perfect velocity tracking)."
+        )
+    lines += [
+        "",
+        "Eq 8 claims dV/dt <= 0. The exact derivative (`agents.kanayama.lyapunov_paper_dot`) "
+        "has a sign-indefinite term -k3 w_c e_x e_theta that eq 8 omits, and the robot's "
+        "velocities lag eta_c; V rises at times (fig_lyapunov) although it decays overall. "
+        + (
+            "Along these runs the rises come from the velocity lag alone: with eta = eta_c at "
+            "the recorded errors the omitted term never outweighs the negative ones."
+            if n["share_dVdt_pos_ideal_a"] == n["share_dVdt_pos_ideal_b"] == 0.0
+            else "The omitted term alone makes dV/dt > 0 at some samples (eta = eta_c)."
+        ),
+        "",
+        "## The paper's qualitative claims",
+        "",
+        f"1. {verdict['claim_ff_beats_pid']}: the feed-forward beats PID on velocity tracking "
+        f"(RMS ||eta_c - eta|| {n['rms_vel_err_ff']:.4f} vs {n['rms_vel_err_pid']:.4f}).",
+        f"2. {verdict['claim_error_norm_bounded']}: ||eta_c - eta|| is bounded and small after "
+        "the first 2 s (max "
+        f"{max(n['max_eta_c_err_after_2s_a'], n['max_eta_c_err_after_2s_b']):.4f} < 0.1).",
+        f"3. {verdict['claim_converges_both']}: convergence from both q0 (final position error "
+        f"< 10% of the initial: a {n['fig6a_final_pos_err_m']:.4f} of "
+        f"{n['fig6a_initial_pos_err_m']:.3f} m, b {n['fig6b_final_pos_err_m']:.4f} of "
+        f"{n['fig6b_initial_pos_err_m']:.3f} m).",
+        "",
+        "Figures (PNG and PDF): " + ", ".join(f"`{s}`" for s in FIGURES) + ".",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def reproduce_paper(out_dir: Path, seconds: float = 30.0) -> dict[str, float]:
+    """Run the paper's episodes, write the figures, the report and the numbers.
+
+    Episodes: PID-only and paper agent from the fig-6a start, the paper agent from the
+    fig-6b start (all on :data:`TRAJECTORY`), and PID vs paper on a 1 m circle for contrast.
+
+    Args:
+        out_dir: Output directory (created if missing).
+        seconds: Length of every episode [s].
+
+    Returns:
+        The key numbers (also in ``out_dir/paper_numbers.json``, NaN there as null): RMS
+        velocity errors ``rms_vel_err_{pid,ff}``, ``fig6{a,b}_{initial,final}_pos_err_m``,
+        ``max_eta_c_err_after_2s_{a,b}``, Lyapunov statistics, and the claims as 0/1 floats
+        ``claim_ff_beats_pid``, ``claim_error_norm_bounded`` and ``claim_converges_both``.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    def run(agent: str, case: str, traj: str = TRAJECTORY, kw: Any = TRAJECTORY_KWARGS) -> PaperRun:
+        q0, gains = CASES[case]
+        return run_episode(agent, traj, q0, gains, seconds, None, 0, kw)
+
+    circle = {"radius": 1.0, "speed": 0.4}
+    runs = {"pid": run("pid", "a"), "a": run("paper", "a"), "b": run("paper", "b")}
+    runs.update(ff=runs["a"], pid_circle=run("pid", "a", "circle", circle))
+    runs["ff_circle"] = run("paper", "a", "circle", circle)
+    numbers = _numbers(runs)
+    _figures(runs, out_dir)
+    (out_dir / "paper_reproduction.md").write_text(_report(numbers, runs, seconds))
+    clean = {k: (None if math.isnan(v) else v) for k, v in numbers.items()}
+    (out_dir / "paper_numbers.json").write_text(json.dumps(clean, indent=2, sort_keys=True) + "\n")
+    return numbers

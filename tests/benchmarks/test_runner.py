@@ -1,0 +1,133 @@
+"""Runner: resumable, no lost or duplicated episodes, deterministic numbers."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from benchmarks import runner, scenarios
+from benchmarks.scenarios import Scenario
+
+ARGS = ["run", "--agents", "pid", "ideal", "--scenarios", "nominal-line", "nominal-circle",
+        "--seeds", "0-2", "--quick", "--workers", "2", "--no-plots"]  # fmt: skip
+
+
+def records(run_dir: Path) -> dict:
+    out = {}
+    for line in (run_dir / runner.EPISODES_FILE).read_text().splitlines():
+        try:
+            r = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        out[(r["agent"], r["scenario"], r["seed"])] = r["metrics"]
+    return out
+
+
+def bench(out: Path, *extra: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "benchmarks", *ARGS, "--out", str(out), *extra]
+    return subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+    )
+
+
+def interrupt_after(proc: subprocess.Popen, n_done: int, sig: int) -> None:
+    """Read the progress bar until n_done episodes finished, then signal the process group."""
+    seen = b""
+    while True:
+        chunk = proc.stderr.read1(256) if hasattr(proc.stderr, "read1") else proc.stderr.read(1)
+        if not chunk:
+            break
+        seen += chunk
+        counts = [int(m) for m in re.findall(rb"\| (\d+)/\d+", seen)]
+        if counts and max(counts) >= n_done:
+            os.killpg(proc.pid, sig)
+            break
+    proc.communicate(timeout=120)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> dict:
+    out = tmp_path_factory.mktemp("full")
+    proc = bench(out)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr.decode()[-2000:]
+    return records(out)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_killed_run_resumes_to_the_same_results(tmp_path, reference, sig):
+    out = tmp_path / "run"
+    proc = bench(out)
+    interrupt_after(proc, 3, sig)
+    partial = records(out)
+    assert 3 <= len(partial) < len(reference)
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130
+    with open(out / runner.EPISODES_FILE, "a") as f:
+        f.write('{"agent": "pid", "scen')  # a line cut by the kill
+    proc = bench(out)
+    _, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr.decode()[-2000:]
+    assert records(out) == reference  # nothing lost, same numbers
+    lines = [ln for ln in (out / runner.EPISODES_FILE).read_text().splitlines() if ln.endswith("}")]
+    keys = [(r["agent"], r["scenario"], r["seed"]) for r in map(json.loads, lines)]
+    assert len(keys) == len(set(keys)) == len(reference)  # nothing run twice
+
+
+def test_same_seeds_same_numbers_in_process(tmp_path, reference):
+    chosen = scenarios.select(["nominal-line"])
+    runner.run_benchmark(["pid"], chosen, [1], tmp_path, workers=1, steps=500, progress=False)
+    got = records(tmp_path)
+    assert got[("pid", "nominal-line", 1)] == reference[("pid", "nominal-line", 1)]
+    manifest = json.loads((tmp_path / runner.MANIFEST_FILE).read_text())
+    assert manifest["config"]["seeds"] == [1] and "numpy" in manifest["versions"]
+    assert runner.series_path(tmp_path, "pid", "nominal-line", 1).exists()
+
+
+def test_rerun_with_another_configuration_is_refused(tmp_path):
+    chosen = scenarios.select(["nominal-line"])
+    runner.run_benchmark(["pid"], chosen, [0], tmp_path, workers=1, steps=20, progress=False)
+    with pytest.raises(ValueError, match="different configuration"):
+        runner.run_benchmark(["pid"], chosen, [0, 1], tmp_path, workers=1, steps=20, progress=False)
+
+
+def test_unknown_names_list_the_valid_ones(tmp_path):
+    with pytest.raises(ValueError, match="valid: .*nominal-line"):
+        scenarios.select(["nope"])
+    with pytest.raises(ValueError, match="valid: .*perturbed"):
+        scenarios.select(tags=["nope"])
+    with pytest.raises(ValueError, match="valid: paper"):
+        runner.run_benchmark(["nope"], scenarios.select(["nominal-line"]), [0], tmp_path)
+
+
+def test_scenario_registry():
+    v1 = scenarios.all_scenarios("v1")
+    names = {s.name for s in v1}
+    assert {
+        "nominal-line",
+        "nominal-circle",
+        "nominal-figure-eight",
+        "nominal-random-spline",
+        "paper-fig6a",
+        "paper-fig6b",
+        "payload-50",
+        "payload-x2",
+        "motor-wear",
+        "low-friction",
+        "sensor-noise",
+        "push",
+        "payload-jump",
+    } <= names
+    assert all(s.description for s in v1)
+    assert scenarios.get("payload-jump").change_times_s == (15.0,)
+    with pytest.raises(ValueError, match="exists"):
+        scenarios.register(Scenario("nominal-line", "dup"))
+    with pytest.raises(ValueError, match="name"):
+        Scenario("has space", "x")
+    random_spline = scenarios.get("nominal-random-spline")
+    assert random_spline.env_kwargs(3)["trajectory_kwargs"]["seed"] == 3
