@@ -131,3 +131,19 @@ def test_scenario_registry():
         Scenario("has space", "x")
     random_spline = scenarios.get("nominal-random-spline")
     assert random_spline.env_kwargs(3)["trajectory_kwargs"]["seed"] == 3
+
+
+def test_same_command_and_seeds_give_identical_tables(tmp_path):
+    from benchmarks import report
+
+    chosen = scenarios.select(["nominal-circle", "sensor-noise"])
+    texts = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        runner.run_benchmark(["paper", "pid"], chosen, [0, 1], out, workers=2, steps=150,
+                             progress=False)
+        texts.append(report.report(out, plots=False))
+        for table in ("summary.csv", "summary.md", "summary.tex"):
+            texts.append((out / "report" / table).read_text())
+    half = len(texts) // 2
+    assert texts[:half] == texts[half:]
