@@ -22,6 +22,7 @@ for _env_id, _kwargs in _IDS.items():
         register(
             id=_env_id,
             entry_point="annav_gym.envs.tracking:TrackingEnv",
+            vector_entry_point="annav_gym.vector.tracking_vec:TrackingVectorEnv",
             max_episode_steps=EPISODE_STEPS,
             kwargs=_kwargs,
         )

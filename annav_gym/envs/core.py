@@ -43,7 +43,7 @@ def validate_actions(actions: Any, n: int, v_max: float) -> tuple[np.ndarray, in
         ValueError: Wrong shape or non-finite values (the message shows the value).
     """
     try:
-        u = np.asarray(actions, dtype=np.float64)
+        u = np.array(actions, dtype=np.float64)  # a copy: the core keeps it as u_applied
     except (TypeError, ValueError):
         raise ValueError(f"action must be voltages [U_l, U_r] in V, got {actions!r}") from None
     if u.shape != (n, 2):
@@ -195,9 +195,15 @@ class TrackingCore:
         self.task.step_index += 1
         self.max_step += 1
 
-    def observe(self) -> np.ndarray:
-        """(N, D) float32 observations; fills the task's outputs (reward, errors, info)."""
-        for i in self._noisy:
+    def observe(self, redraw: Sequence[int] | None = None) -> np.ndarray:
+        """(N, D) float32 observations; fills the task's outputs (reward, errors, info).
+
+        Args:
+            redraw: Robots whose sensor noise is drawn anew (default: every noisy robot).
+                Observing again after resetting a few robots passes just those, so the
+                others' observations and generators are untouched.
+        """
+        for i in self._noisy if redraw is None else self._noisy.intersection(redraw):
             self.noise[i] = self.rngs[i].normal(0.0, 1.0, 5) * self.noise_std[i]
         self.kin = self.world.kinematics()
         return self.task.observe(

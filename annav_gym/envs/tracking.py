@@ -19,6 +19,13 @@ from annav_gym.physics import Wall
 from annav_gym.trajectories import Trajectory
 
 
+def single_spaces(core: TrackingCore) -> tuple[spaces.Box, spaces.Box]:
+    """Observation and action space of one robot (float32 Boxes)."""
+    bound = core.task.bound.astype(np.float32)
+    obs = spaces.Box(-bound, bound, dtype=np.float32)
+    return obs, spaces.Box(-core.v_max, core.v_max, (2,), np.float32)
+
+
 class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     """Trajectory tracking with a voltage-driven differential-drive robot.
 
@@ -141,9 +148,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         self.control_dt, self.physics_dt = self.core.control_dt, float(physics_dt)
         self.v_max = self.core.v_max
-        self.action_space = spaces.Box(-self.v_max, self.v_max, (2,), np.float32)
-        bound = self.core.task.bound.astype(np.float32)
-        self.observation_space = spaces.Box(-bound, bound, dtype=np.float32)
+        self.observation_space, self.action_space = single_spaces(self.core)
         self.obs_index = dict(self.core.task.index)
         self._renderer: Any = None
         self.trail: list[tuple[float, float]] = []

@@ -5,7 +5,11 @@ and steps everything with the batched kernel of :mod:`annav_gym.physics.core`. I
 nothing about Gymnasium: tests drive it with voltages and read poses directly.
 
 Robots never collide with each other (one shared, non-zero shape-filter group), only
-with walls; a wall contact sets the robot's ``collided`` flag.
+with walls; a wall contact sets the robot's ``collided`` flag. Without walls the robots
+get no collision shapes at all: nothing could touch them, and co-located robots (every
+robot of a vector env starts at its reference's origin) would otherwise cost the
+broadphase one candidate pair per pair of robots. Mass and inertia are set on the bodies,
+so the dynamics are the same with or without shapes.
 """
 
 from __future__ import annotations
@@ -95,8 +99,10 @@ class DiffDriveWorld:
         self._shapes: dict[pymunk.Shape, int] = {}
         for k, prm in enumerate(self.params):
             body = pymunk.Body(prm.chassis.mass_kg, prm.chassis.yaw_inertia_kgm2)
+            self.space.add(body)
             shape = self._footprint(body, prm)
-            self.space.add(body, shape)
+            if walls:
+                self.space.add(shape)
             self.bodies.append(body)
             self._shapes[shape] = k
         for wall in walls:

@@ -140,8 +140,9 @@ def test_same_command_and_seeds_give_identical_tables(tmp_path):
     texts = []
     for name in ("a", "b"):
         out = tmp_path / name
-        runner.run_benchmark(["paper", "pid"], chosen, [0, 1], out, workers=2, steps=150,
-                             progress=False)
+        runner.run_benchmark(
+            ["paper", "pid"], chosen, [0, 1], out, workers=2, steps=150, progress=False
+        )
         texts.append(report.report(out, plots=False))
         for table in ("summary.csv", "summary.md", "summary.tex"):
             texts.append((out / "report" / table).read_text())

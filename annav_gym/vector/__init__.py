@@ -1,0 +1,5 @@
+"""Vector environments: many robots in one pymunk Space, on the single env's core."""
+
+from annav_gym.vector.tracking_vec import TrackingVectorEnv
+
+__all__ = ["TrackingVectorEnv"]

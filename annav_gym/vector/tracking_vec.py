@@ -1,0 +1,181 @@
+"""``TrackingVectorEnv``: N tracking robots in one pymunk Space, one batched step.
+
+The robots share a Space but never collide with each other; each has its own reference,
+perturbations, random generator and episode clock. Robot ``i`` runs exactly the code of a
+single :class:`~annav_gym.envs.TrackingEnv` (both drive a
+:class:`~annav_gym.envs.core.TrackingCore`), so with ``reset(seed=s)`` robot ``i``
+reproduces ``TrackingEnv.reset(seed=s + i)`` step for step (the convention of
+``SyncVectorEnv``).
+
+Autoreset follows Gymnasium 1.x: ``AutoresetMode.NEXT_STEP`` (default): the step after an
+episode ended resets that robot (its action is ignored; reward 0, not done) and returns
+the first observation of the new episode. ``AutoresetMode.SAME_STEP`` resets in the same
+step and puts the last observation and info in ``info["final_obs"]`` / ``info["final_info"]``
+(rows valid where ``info["_final_obs"]``), as the SB3 adapter needs.
+
+``info`` holds every entry of the single env's info as an ``(N, ...)`` array.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from annav_gym import EPISODE_STEPS
+from annav_gym.envs.core import TrackingCore, validate_actions
+from annav_gym.envs.episodes import EpisodeSource
+from annav_gym.envs.randomization import RandomizationConfig
+from annav_gym.envs.task import TaskConfig
+from annav_gym.envs.tracking import single_spaces
+from annav_gym.params import RobotParams, make_robot
+from annav_gym.perturbations import Perturbations
+from annav_gym.physics import Wall
+from annav_gym.trajectories import Trajectory
+
+
+class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
+    """N robots of ``annav/Tracking-v0`` (or ``-Random-v0``) stepped together.
+
+    Args:
+        num_envs: Number of robots.
+        max_episode_steps: Truncation horizon of every episode (control steps).
+        autoreset_mode: ``AutoresetMode.NEXT_STEP`` or ``AutoresetMode.SAME_STEP``.
+        trajectory, trajectory_kwargs, robot, perturbations, initial_offset,
+        initial_offset_jitter, control_dt, physics_dt, task, walls, randomize,
+        randomization: As for :class:`~annav_gym.envs.TrackingEnv` (shared by all robots;
+            randomised episodes differ per robot).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = EPISODE_STEPS,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        trajectory: str | Trajectory = "figure_eight",
+        trajectory_kwargs: dict[str, Any] | None = None,
+        robot: str | RobotParams = "pioneer_like",
+        perturbations: Perturbations | None = None,
+        initial_offset: Sequence[float] = (0.0, 0.0, 0.0),
+        initial_offset_jitter: Sequence[float] = (0.0, 0.0, 0.0),
+        control_dt: float = 0.02,
+        physics_dt: float = 0.01,
+        task: TaskConfig | None = None,
+        walls: Sequence[Wall] = (),
+        randomize: bool = False,
+        randomization: RandomizationConfig | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if max_episode_steps is not None and max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be >= 1 or None, got {max_episode_steps!r}")
+        if render_mode is not None:
+            raise ValueError(
+                f"TrackingVectorEnv does not render (render_mode={render_mode!r});"
+                " render a single TrackingEnv instead"
+            )
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = max_episode_steps
+        self.nominal = make_robot(robot) if isinstance(robot, str) else robot
+        self.episodes = EpisodeSource(trajectory, trajectory_kwargs, perturbations,
+                                      initial_offset, initial_offset_jitter, randomize,
+                                      randomization)  # fmt: skip
+        self.core = TrackingCore(
+            self.num_envs, self.nominal, task or TaskConfig(), control_dt, physics_dt, walls
+        )
+        self.control_dt, self.v_max = self.core.control_dt, self.core.v_max
+        self.single_observation_space, self.single_action_space = single_spaces(self.core)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.obs_index = dict(self.core.task.index)
+        self.render_mode = None
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._no_clip = np.zeros(self.num_envs, dtype=np.int64)
+
+    def _reset_robot(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
+        if seed is not None or self._rngs[i] is None:
+            self._rngs[i] = seeding.np_random(seed)[0]
+        rng = self._rngs[i]
+        assert rng is not None
+        trajectory, offset, perturbations = self.episodes.draw(rng, options)
+        self.core.reset_robot(i, trajectory, offset, perturbations, rng)
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset all robots (or those of ``options["reset_mask"]``).
+
+        Args:
+            seed: ``int`` s seeds robot ``i`` with ``s + i``; a list gives one seed per robot.
+            options: As for the single env, plus ``reset_mask`` (N,) bool.
+        """
+        super().reset(seed=seed if isinstance(seed, int) else None)
+        n = self.num_envs
+        if seed is None or isinstance(seed, (int, np.integer)):
+            seeds: list[int | None] = (
+                [None] * n if seed is None else [int(seed) + i for i in range(n)]
+            )
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed list must have num_envs={n} entries, got {len(seeds)}")
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)))
+        if mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
+            raise ValueError(
+                f"options['reset_mask'] must be a ({n},) bool array with a True, got {mask!r}"
+            )
+        rows = np.flatnonzero(mask)
+        for i in rows:
+            self._reset_robot(int(i), seeds[i], options)
+        self._autoreset[rows] = False
+        obs = self.core.observe(None if mask.all() else rows.tolist())
+        return obs, self.core.info_batch(self._no_clip)
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Apply (N, 2) voltages [V] for one control period."""
+        u, n_clipped, clipped = validate_actions(actions, self.num_envs, self.v_max)
+        self.core.step(u, n_clipped, clipped)
+        restart = (
+            np.flatnonzero(self._autoreset)
+            if self.autoreset_mode == AutoresetMode.NEXT_STEP
+            else ()
+        )
+        for i in restart:
+            self._reset_robot(int(i), None, None)
+        obs = self.core.observe()
+        reward = self.core.task.reward.copy()
+        terminated = self.core.task.lost | self.core.collided
+        truncated = np.zeros(self.num_envs, dtype=bool)
+        if self.max_episode_steps is not None:
+            truncated = self.core.step_count >= self.max_episode_steps  # as TimeLimit
+        info = self.core.info_batch(clipped)
+        if len(restart):
+            reward[restart] = 0.0
+            terminated[restart] = truncated[restart] = False
+        done = terminated | truncated
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            rows = np.flatnonzero(done)
+            info["final_obs"], info["_final_obs"] = obs.copy(), done.copy()
+            info["final_info"], info["_final_info"] = info.copy(), done.copy()
+            for i in rows:
+                self._reset_robot(int(i), None, None)
+            obs = self.core.observe(rows.tolist())
+        else:
+            self._autoreset = done
+        return obs, reward, terminated, truncated, info

@@ -1,0 +1,148 @@
+"""The vector env: equivalence with the single env, Gymnasium vector API, SB3 adapter."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import annav_gym  # noqa: F401
+from annav_gym.perturbations import (
+    ParameterChange,
+    ParameterOffsets,
+    Perturbations,
+    Push,
+    SensorNoise,
+)
+from annav_gym.vector import TrackingVectorEnv
+
+PERTURBED = Perturbations(
+    offsets=ParameterOffsets(payload_kg=3.0, resistance_scale=1.2),
+    changes=(ParameterChange(0.6, ParameterOffsets(payload_kg=9.0)),),
+    pushes=(Push(0.3, 0.2, 90.0),),
+    noise=SensorNoise(0.01, 0.01, 0.1),
+    actuation_delay_steps=2,
+)
+CASES = [
+    ("annav/TrackingRandom-v0", {}),
+    ("annav/Tracking-v0", {"perturbations": PERTURBED, "initial_offset_jitter": (0.1, 0.1, 0.2)}),
+]
+
+
+def single_rollouts(env_id, kwargs, seeds, actions, max_steps):
+    out = []
+    for i, seed in enumerate(seeds):
+        env = gym.make(env_id, max_episode_steps=max_steps, **kwargs)
+        obs, _ = env.reset(seed=seed)
+        rows, done = [np.append(obs, 0.0)], False
+        for a in actions[:, i]:
+            if done:  # NEXT_STEP autoreset: this step only resets
+                obs, _ = env.reset()
+                rows.append(np.append(obs, 0.0))
+                done = False
+                continue
+            obs, r, term, trunc, _ = env.step(a)
+            rows.append(np.append(obs, r))
+            done = term or trunc
+        out.append(np.array(rows))
+    return out
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), CASES)
+def test_robot_i_equals_the_single_env_seeded_s_plus_i_bitwise(env_id, kwargs):
+    n, steps, max_steps = 4, 160, 60  # several episodes each, incl. losses and time limits
+    actions = np.random.default_rng(0).uniform(-12, 12, (steps, n, 2))
+    venv = gym.make_vec(
+        env_id,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        max_episode_steps=max_steps,
+        **kwargs,
+    )
+    assert isinstance(venv, TrackingVectorEnv)
+    obs, _ = venv.reset(seed=20)
+    rows = [np.concatenate([obs, np.zeros((n, 1))], axis=1)]
+    for a in actions:
+        obs, r, *_ = venv.step(a)
+        rows.append(np.concatenate([obs, r[:, None]], axis=1))
+    vec = np.array(rows)
+    for i, single in enumerate(
+        single_rollouts(env_id, kwargs, [20 + k for k in range(n)], actions, max_steps)
+    ):
+        np.testing.assert_array_equal(vec[:, i], single)
+
+
+def test_spaces_seeding_and_reset_mask():
+    venv = TrackingVectorEnv(num_envs=3, randomize=True)
+    assert venv.observation_space.shape == (3, 23)
+    assert venv.action_space.shape == (3, 2) and venv.single_action_space.shape == (2,)
+    obs, info = venv.reset(seed=1)
+    assert obs.dtype == np.float32 and venv.observation_space.contains(obs)
+    assert info["pose"].shape == (3, 3) and info["lost"].shape == (3,)
+    again, _ = TrackingVectorEnv(num_envs=3, randomize=True).reset(seed=1)
+    np.testing.assert_array_equal(obs, again)
+    assert len({row.tobytes() for row in obs}) == 3  # each robot its own episode
+    same, _ = venv.reset(seed=[4, 4, 4])
+    np.testing.assert_array_equal(same[0], same[2])
+    venv.step(np.full((3, 2), 5.0))
+    moved, _ = venv.reset(options={"reset_mask": np.array([True, False, False])})
+    assert venv.core.step_count.tolist() == [0, 1, 1]
+    with pytest.raises(ValueError, match="reset_mask"):
+        venv.reset(options={"reset_mask": np.array([False, False, False])})
+    with pytest.raises(ValueError, match="num_envs=3"):
+        venv.reset(seed=[1, 2])
+    with pytest.raises(ValueError, match=r"\(3, 2\)"):
+        venv.step(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(np.full((3, 2), np.nan))
+
+
+def test_next_step_autoreset_and_time_limit():
+    venv = TrackingVectorEnv(num_envs=2, max_episode_steps=5)
+    venv.reset(seed=0)
+    for _ in range(5):
+        _, _, term, trunc, _ = venv.step(np.full((2, 2), 3.0))
+    assert trunc.all() and not term.any()
+    obs, reward, term, trunc, info = venv.step(np.full((2, 2), 3.0))
+    assert np.all(reward == 0) and not (term.any() or trunc.any())
+    assert venv.core.step_count.tolist() == [0, 0]
+    np.testing.assert_array_equal(info["time_s"], [0.0, 0.0])
+
+
+def test_same_step_autoreset_reports_the_final_observation():
+    venv = TrackingVectorEnv(num_envs=2, max_episode_steps=3, autoreset_mode="SameStep")
+    venv.reset(seed=0)
+    for _ in range(3):
+        obs, _, _, trunc, info = venv.step(np.full((2, 2), 6.0))
+    assert trunc.all() and info["_final_obs"].all()
+    assert not np.array_equal(info["final_obs"], obs)  # obs is already the new episode's
+    assert venv.core.step_count.tolist() == [0, 0]
+
+
+def test_robots_in_one_space_do_not_collide():
+    venv = TrackingVectorEnv(num_envs=3, trajectory="circle")
+    venv.reset(seed=[7, 7, 7])  # three robots on top of each other
+    for _ in range(100):
+        obs, *_ = venv.step(np.array([[4.0, 6.0]] * 3))
+    np.testing.assert_array_equal(obs[0], obs[1])
+    np.testing.assert_array_equal(obs[0], obs[2])
+    assert not venv.core.collided.any()
+
+
+def test_sb3_adapter_trains_and_evaluates():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from agents.base import AgentContext
+    from agents.paper import KanayamaPIDAgent
+    from annav_gym.vector.sb3 import SB3TrackingVecEnv
+
+    venv = VecMonitor(SB3TrackingVecEnv(num_envs=4, randomize=True, max_episode_steps=50))
+    venv.seed(0)
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(256)
+    obs = venv.reset()
+    assert obs.shape == (4, 23)
+    raw = SB3TrackingVecEnv(num_envs=2, normalize_actions=False, max_episode_steps=100)
+    agent = KanayamaPIDAgent(AgentContext.from_env(raw))
+    mean, _ = evaluate_policy(agent, raw, n_eval_episodes=2, warn=False)
+    assert mean > 0.5 * 100
