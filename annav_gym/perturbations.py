@@ -8,8 +8,9 @@ not given) is drawn from the environment's ``np_random``.
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from annav_gym.params import RobotParams
 
@@ -64,19 +65,28 @@ class ParameterOffsets:
 
     def apply(self, nominal: RobotParams) -> RobotParams:
         """The true robot: ``nominal`` with these offsets (``ValueError`` if impossible)."""
-        from dataclasses import replace
+        if self == _NO_OFFSETS:
+            return nominal
+        return _apply(self, nominal)
 
-        true = nominal.with_changes(
-            payload_kg=self.payload_kg,
-            payload_inertia_kgm2=self.payload_inertia_kgm2,
-            resistance_scale=self.resistance_scale,
-            torque_constant_scale=self.torque_constant_scale,
-            friction_scale=self.friction_scale,
-        )
-        if self.wheel_radius_scale != 1.0:
-            wheel = replace(true.wheel, radius_m=true.wheel.radius_m * self.wheel_radius_scale)
-            true = replace(true, wheel=wheel)
-        return true
+
+@functools.lru_cache(maxsize=256)
+def _apply(offsets: ParameterOffsets, nominal: RobotParams) -> RobotParams:
+    """Memoised :meth:`ParameterOffsets.apply` (both are frozen, hashable values)."""
+    true = nominal.with_changes(
+        payload_kg=offsets.payload_kg,
+        payload_inertia_kgm2=offsets.payload_inertia_kgm2,
+        resistance_scale=offsets.resistance_scale,
+        torque_constant_scale=offsets.torque_constant_scale,
+        friction_scale=offsets.friction_scale,
+    )
+    if offsets.wheel_radius_scale != 1.0:
+        wheel = replace(true.wheel, radius_m=true.wheel.radius_m * offsets.wheel_radius_scale)
+        true = replace(true, wheel=wheel)
+    return true
+
+
+_NO_OFFSETS = ParameterOffsets()
 
 
 @dataclass(frozen=True)

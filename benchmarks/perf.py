@@ -148,10 +148,31 @@ def format_table(rows: Sequence[Measurement]) -> str:
     return "\n".join(lines)
 
 
+def _vector() -> list[Measurement]:
+    from benchmarks.perf_vector import measure_vector
+
+    return measure_vector()
+
+
+def _agent_batched() -> list[Measurement]:
+    from benchmarks.perf_vector import measure_agent_batched
+
+    return measure_agent_batched()
+
+
+def _ppo() -> list[Measurement]:
+    from benchmarks.perf_vector import measure_ppo
+
+    return measure_ppo()
+
+
 SUITES: dict[str, Callable[[], list[Measurement]]] = {
     "env": measure_env,
     "agent": measure_agents,
     "neural": measure_neural_backends,
+    "vector": _vector,
+    "agent-batched": _agent_batched,
+    "ppo": _ppo,
 }
 """Named measurement groups of :func:`main`."""
 

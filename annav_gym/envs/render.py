@@ -79,7 +79,7 @@ class Renderer:
             self._px(np.array([x + cs * hl, y + sn * hl])),
             3,
         )
-        ref = env.task.table[env.step_count, 0]
+        ref = env.task.table[0, env.step_count]
         pg.draw.circle(surf, _REF, self._px(ref[:2]), 5)
         if self.mode == "human":
             self.screen.blit(surf, (0, 0))

@@ -183,8 +183,7 @@ def observe(
         noise: (N, 5) additive sensor noise [dx, dy, dtheta, domega_l, domega_r].
         u_now: (N, 2) command applied this step [V].
         u_prev: (N, 2) command applied the step before [V].
-        table: (T, N, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants
-            (time-major, so robots at the same step read neighbouring memory).
+        table: (N, T, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants.
         idx: (N,) current row of each robot.
         const: (N, len(CONST_FIELDS)) per-robot constants.
         bound: (D,) symmetric observation bounds.
@@ -193,7 +192,7 @@ def observe(
     """
     for i in range(kin.shape[0]):
         k = const[i]
-        ref = table[idx[i], i]
+        ref = table[i, idx[i]]
         x, y, th = kin[i, 0], kin[i, 1], kin[i, 2]
         c, s = math.cos(th), math.sin(th)
         dx, dy = ref[0] - x, ref[1] - y
@@ -215,7 +214,7 @@ def observe(
         row[11], row[12] = u_now[i, 0], u_now[i, 1]
         stride = int(k[11])
         for j in range(int(k[12])):
-            p = table[idx[i] + (j + 1) * stride, i]
+            p = table[i, idx[i] + (j + 1) * stride]
             dx, dy = p[0] - xm, p[1] - ym
             row[13 + 2 * j] = cm * dx + sm * dy
             row[14 + 2 * j] = -sm * dx + cm * dy
@@ -283,7 +282,7 @@ class ReferenceTable:
 class TrackingTask:
     """Owns the references, observation layout, reward and termination of N robots.
 
-    The references of all robots are packed into one ``(T, N, 7)`` table for the kernel;
+    The references of all robots are packed into one ``(N, T, 7)`` table for the kernel;
     it grows (for every robot) when an episode outlives it.
 
     Args:
@@ -316,7 +315,7 @@ class TrackingTask:
                config.lost_distance_m, self.stride, config.preview_points]  # fmt: skip
         self.const = np.tile(np.array(row), (n, 1))
         self.references: list[ReferenceTable | None] = [None] * n
-        self.table = np.zeros((0, n, 7))
+        self.table = np.zeros((n, 0, 7))
         self.step_index = np.zeros(n, dtype=np.int64)
         self.out = np.zeros((n, N_OUT))
 
@@ -327,21 +326,27 @@ class TrackingTask:
 
     def _grow(self, n_rows: int) -> None:
         """Give the packed table at least ``n_rows`` rows per robot."""
-        n_rows = max(n_rows, 2 * self.table.shape[0], 1024 + self.span + 1)
-        table = np.zeros((n_rows, self.n, 7))
+        n_rows = max(n_rows, 2 * self.table.shape[1], 1024 + self.span + 1)
+        table = np.zeros((self.n, n_rows, 7))
         for i, ref in enumerate(self.references):
             if ref is not None:
-                table[:, i] = ref.ensure(n_rows)[:n_rows]
+                table[i] = ref.ensure(n_rows)[:n_rows]
         self.table = table
 
     def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
-        """Robot ``i`` follows ``trajectory`` from control step 0 (at its reset)."""
-        ref = ReferenceTable(trajectory, self.control_dt)
+        """Robot ``i`` follows ``trajectory`` from control step 0 (at its reset).
+
+        Robots (or episodes) that follow the same trajectory object share its sampled rows.
+        """
+        ref = next((r for r in self.references if r is not None and r.trajectory is trajectory),
+                   None)  # fmt: skip
+        if ref is None:
+            ref = ReferenceTable(trajectory, self.control_dt)
         self.references[i] = ref
-        if self.table.shape[0] == 0:
+        if self.table.shape[1] == 0:
             self._grow(0)
-        rows = self.table.shape[0]
-        self.table[:, i] = ref.ensure(rows)[:rows]
+        rows = self.table.shape[1]
+        self.table[i] = ref.ensure(rows)[:rows]
         self.step_index[i] = 0
 
     def set_true_geometry(self, i: int, radius_m: float, track_m: float) -> None:
@@ -354,7 +359,7 @@ class TrackingTask:
 
         The offset is expressed in the reference's start frame (x along its heading).
         """
-        x, y, th = self.table[0, i, :3]
+        x, y, th = self.table[i, 0, :3]
         c, s = math.cos(th), math.sin(th)
         return np.array([x + c * offset[0] - s * offset[1], y + s * offset[0] + c * offset[1],
                          th + offset[2]])  # fmt: skip
@@ -378,7 +383,7 @@ class TrackingTask:
             u_prev: (N, 2) the command before.
             max_step: The largest entry of :attr:`step_index` (the caller tracks it).
         """
-        if max_step + self.span >= self.table.shape[0]:
+        if max_step + self.span >= self.table.shape[1]:
             self._grow(max_step + self.span + 1)
         obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
         observe(

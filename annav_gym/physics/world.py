@@ -114,6 +114,7 @@ class DiffDriveWorld:
         self.space.on_collision(ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, begin=self._on_hit)
 
         self.prm = np.stack([core.derive_row(p, self.physics_dt) for p in self.params])
+        self._derived: dict[int, RobotParams] = dict(enumerate(self.params))
         self.wheel = np.zeros((self.n, core.N_WHEEL))
         self.diag = np.zeros((self.n, core.N_DIAG))
         self.push = np.zeros((self.n, 3))
@@ -179,7 +180,9 @@ class DiffDriveWorld:
         body = self.bodies[k]
         body.mass = params.chassis.mass_kg
         body.moment = params.chassis.yaw_inertia_kgm2
-        self.prm[k] = core.derive_row(params, self.physics_dt)
+        if params != self._derived.get(k):
+            self.prm[k] = core.derive_row(params, self.physics_dt)
+            self._derived[k] = params
 
     def reset(
         self, k: int, pose: Sequence[float] | np.ndarray, velocity: Sequence[float] = (0.0, 0.0)
