@@ -84,6 +84,7 @@ def _run(args: argparse.Namespace) -> int:
             workers=args.workers,
             steps=QUICK_STEPS if args.quick else None,
             progress=not args.no_progress,
+            vectorized=args.vectorized,
         )
     except KeyboardInterrupt:
         print(
@@ -166,6 +167,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fresh", action="store_true", help="delete the run directory first")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="tables only")
+    p.add_argument(
+        "--vectorized",
+        action="store_true",
+        help="run the seeds of each agent x scenario as the robots of one vector env "
+        "(same results)",
+    )
     p.set_defaults(func=_run)
 
     p = sub.add_parser("report", help="re-render tables and plots from a run directory")

@@ -8,6 +8,11 @@ episodes in flight: rerunning the same command reads ``episodes.jsonl``, skips w
 done and appends the rest (a line cut by the kill is ignored; readers keep one record
 per key). ``manifest.json`` records the configuration, versions and commit; a rerun with
 a different configuration into the same directory is refused.
+
+With ``vectorized=True`` (``annav-bench run --vectorized``) the missing seeds of each
+(agent, scenario) run together as the robots of one vector env
+(:mod:`benchmarks.runner_vector`), with the same records and series; the mode is not part
+of the configuration, so either mode resumes a run of the other.
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,6 +37,9 @@ from agents.base import AgentContext
 from annav_gym.metrics import EpisodeRecorder
 from benchmarks.agents import make_agent
 from benchmarks.scenarios import Scenario
+
+if TYPE_CHECKING:
+    from benchmarks.runner_vector import Group
 
 EPISODES_FILE = "episodes.jsonl"
 MANIFEST_FILE = "manifest.json"
@@ -105,8 +113,13 @@ def _write_series(path: Path, rec: EpisodeRecorder, dt: float) -> None:
     os.replace(tmp, path)
 
 
-def _worker(task: Task, run_dir: Path) -> dict[str, Any]:
-    return run_episode(task, run_dir)
+def _worker(job: Task | Group, run_dir: Path) -> list[dict[str, Any]]:
+    """Run one job (an episode or a group of them); return its records."""
+    if isinstance(job, Task):
+        return [run_episode(job, run_dir)]
+    from benchmarks.runner_vector import run_group
+
+    return run_group(job, run_dir)
 
 
 def read_done(run_dir: Path) -> set[tuple[str, str, int]]:
@@ -213,6 +226,7 @@ def run_benchmark(
     workers: int | None = None,
     steps: int | None = None,
     progress: bool = True,
+    vectorized: bool = False,
 ) -> int:
     """Run every (agent, scenario, seed) not yet in ``run_dir``; return how many ran.
 
@@ -224,6 +238,9 @@ def run_benchmark(
         workers: Worker processes (default: all cores; 1 runs in this process).
         steps: Override every scenario's episode length (``--quick``).
         progress: Show a progress bar on stderr.
+        vectorized: Run the seeds of each (agent, scenario) as the robots of one vector
+            env (:mod:`benchmarks.runner_vector`); same records. Workers then take whole
+            groups, and a kill loses the groups in flight.
     """
     from benchmarks.agents import AGENTS
 
@@ -238,6 +255,11 @@ def run_benchmark(
     tasks = [Task(a, s, int(k), steps or s.steps) for s in scenarios for a in agents
              for k in seeds if (a, s.name, int(k)) not in done]  # fmt: skip
     total = len(tasks) + len(done)
+    jobs: list[Task | Group] = list(tasks)
+    if vectorized:
+        from benchmarks.runner_vector import plan
+
+        jobs = plan(tasks)
     workers = max(1, workers or os.cpu_count() or 1)
     from tqdm import tqdm
 
@@ -251,26 +273,29 @@ def run_benchmark(
     )
     ran = 0
     try:
-        for record in _execute(tasks, run_dir, workers):
-            _append(run_dir, record)
-            ran += 1
-            bar.update(1)
+        for records in _execute(jobs, run_dir, workers):
+            for record in records:
+                _append(run_dir, record)
+                ran += 1
+                bar.update(1)
     finally:
         bar.close()
     return ran
 
 
-def _execute(tasks: list[Task], run_dir: Path, workers: int) -> Iterator[dict[str, Any]]:
-    """Yield episode records as they complete."""
-    if workers == 1 or len(tasks) <= 1:
-        for task in tasks:
-            yield run_episode(task, run_dir)
+def _execute(
+    jobs: list[Task | Group], run_dir: Path, workers: int
+) -> Iterator[list[dict[str, Any]]]:
+    """Yield the records of each job as it completes."""
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            yield _worker(job, run_dir)
         return
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        pending: set[Future[dict[str, Any]]] = set()
-        queue = list(reversed(tasks))
+        pending: set[Future[list[dict[str, Any]]]] = set()
+        queue = list(reversed(jobs))
         try:
             while queue or pending:
                 while queue and len(pending) < 2 * workers:  # keep the pool busy, bounded

@@ -1,0 +1,120 @@
+"""Vectorised runner: the same records and series as one episode per task, bitwise."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from annav_gym.perturbations import Perturbations, Push
+from benchmarks import cli, runner, runner_vector, scenarios
+from benchmarks.runner import Task
+from benchmarks.runner_vector import Group
+from benchmarks.scenarios import Scenario
+
+AGENTS = ["paper", "pid", "ideal"]
+SCENARIOS = ["nominal-figure-eight", "sensor-noise", "push", "payload-jump",
+             "nominal-random-spline"]  # fmt: skip
+SEEDS = [0, 1, 2]
+STEPS = 200
+LOSING = Scenario(
+    "test-losing",
+    "shoved hard from a far start: some seeds are lost, at different steps",
+    trajectory="figure_eight",
+    initial_offset=(0.6, 0.0, 0.0),
+    offset_jitter=(0.3, 0.3, 0.5),
+    perturbations=Perturbations(pushes=(Push(0.4, 0.4, 110.0),)),
+)
+
+
+def records(run_dir: Path) -> dict:
+    out = {}
+    for line in (run_dir / runner.EPISODES_FILE).read_text().splitlines():
+        r = json.loads(line)
+        out[(r["agent"], r["scenario"], r["seed"])] = (r["metrics"], r["steps"])
+    return out
+
+
+def series(run_dir: Path, key: tuple) -> dict:
+    with np.load(runner.series_path(run_dir, *key)) as f:
+        return {k: f[k] for k in f.files}
+
+
+def run(out: Path, vectorized: bool, workers: int = 1) -> int:
+    chosen = [scenarios.get(n) for n in SCENARIOS]
+    return runner.run_benchmark(AGENTS, chosen, SEEDS, out, workers=workers, steps=STEPS,
+                                progress=False, vectorized=vectorized)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory) -> tuple[Path, Path]:
+    per_episode, vectorized = tmp_path_factory.mktemp("episodes"), tmp_path_factory.mktemp("vec")
+    assert run(per_episode, vectorized=False) == len(AGENTS) * len(SCENARIOS) * len(SEEDS)
+    assert run(vectorized, vectorized=True, workers=2) == len(records(per_episode))
+    return per_episode, vectorized
+
+
+def test_vectorized_records_and_series_equal_the_per_episode_ones(runs):
+    per_episode, vectorized = runs
+    expected, got = records(per_episode), records(vectorized)
+    assert got == expected  # metrics dicts and step counts, exactly
+    for key in expected:
+        a, b = series(per_episode, key), series(vectorized, key)
+        assert a.keys() == b.keys()
+        for name in a:
+            np.testing.assert_array_equal(a[name], b[name], err_msg=f"{key} {name}")
+
+
+def test_a_group_with_some_seeds_done_runs_only_the_missing_ones(runs, tmp_path):
+    per_episode, vectorized = runs
+    out = tmp_path / "resumed"
+    out.mkdir()
+    manifest = runner.MANIFEST_FILE
+    (out / manifest).write_text((vectorized / manifest).read_text())
+    drop = {("paper", "push", 1), ("pid", "sensor-noise", 0), ("pid", "sensor-noise", 2),
+            ("ideal", "nominal-random-spline", 2)}  # fmt: skip
+    kept = [
+        line
+        for line in (vectorized / runner.EPISODES_FILE).read_text().splitlines()
+        if tuple(json.loads(line)[k] for k in ("agent", "scenario", "seed")) not in drop
+    ]
+    (out / runner.EPISODES_FILE).write_text("\n".join(kept) + "\n")  # fmt: skip
+    assert run(out, vectorized=True) == len(drop)
+    assert records(out) == records(per_episode)
+    lines = (out / runner.EPISODES_FILE).read_text().splitlines()
+    assert len(lines) == len(records(per_episode))  # nothing run twice
+    for key in drop:
+        assert runner.series_path(out, *key).exists()
+
+
+def test_plan_groups_seeds_and_falls_back_where_env_arguments_differ():
+    tasks = [Task(a, scenarios.get(s), k, STEPS) for s in ("push", "nominal-random-spline")
+             for a in ("pid", "paper") for k in (2, 0)]  # fmt: skip
+    jobs = runner_vector.plan(tasks)
+    assert jobs[:2] == [Group("pid", scenarios.get("push"), (2, 0), STEPS),
+                        Group("paper", scenarios.get("push"), (2, 0), STEPS)]  # fmt: skip
+    assert jobs[2:] == tasks[4:]  # one trajectory per seed: one episode per task
+    assert runner_vector.shares_env(scenarios.get("nominal-random-spline"), [5])
+
+
+def test_robots_lost_early_stop_being_recorded():
+    seeds = (3, 0, 1, 2)  # any order: robot i runs seeds[i]
+    for agent in AGENTS:
+        got = runner_vector.run_group(Group(agent, LOSING, seeds, STEPS))
+        expected = [runner.run_episode(Task(agent, LOSING, k, STEPS)) for k in seeds]
+        assert [r["seed"] for r in got] == list(seeds)
+        assert [(r["metrics"], r["steps"]) for r in got] == [
+            (r["metrics"], r["steps"]) for r in expected
+        ]
+        lengths = [r["steps"] for r in got]
+        assert min(lengths) < max(lengths) == STEPS and len(set(lengths)) > 2
+        assert {r["metrics"]["success"] for r in got} == {0.0, 1.0}
+
+
+def test_cli_flag(tmp_path, capsys):
+    args = ["run", "--agents", "pid", "--scenarios", "nominal-line", "--seeds", "0-1",
+            "--quick", "--workers", "1", "--no-plots", "--no-progress"]  # fmt: skip
+    assert cli.main([*args, "--vectorized", "--out", str(tmp_path / "v")]) == 0
+    assert cli.main([*args, "--out", str(tmp_path / "e")]) == 0
+    assert records(tmp_path / "v") == records(tmp_path / "e")
+    assert not cli.build_parser().parse_args(["run"]).vectorized
