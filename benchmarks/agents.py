@@ -8,8 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
+import agents
 from agents.base import Agent, AgentContext
 from benchmarks.scenarios import Scenario
 
@@ -57,6 +59,26 @@ def _ideal(ctx: AgentContext, scenario: Scenario) -> Agent:
     return KanayamaIdealAgent(ctx, _paper_config(scenario))
 
 
+MODELS = Path(agents.__file__).resolve().parent / "models"
+"""Shipped trained policies (see agents/models/README.md)."""
+
+
+def _sb3(stem: str) -> Callable[[AgentContext, Scenario], Agent]:
+    def factory(ctx: AgentContext, scenario: Scenario) -> Agent:
+        from agents.rl.train import load_agent
+
+        path = MODELS / f"{stem}.zip"
+        if not path.exists():
+            raise ValueError(
+                f"the {stem} policy is not shipped ({path} missing); train it with "
+                f"annav-bench train (see agents/models/README.md)"
+            )
+        agent: Agent = load_agent(MODELS / stem, ctx)
+        return agent
+
+    return factory
+
+
 AGENTS: dict[str, AgentSpec] = {
     spec.name: spec
     for spec in (
@@ -65,6 +87,12 @@ AGENTS: dict[str, AgentSpec] = {
         AgentSpec("pid", "ablation: Kanayama law + PID velocity loop, no network", _pid),
         AgentSpec("ideal", "ablation: Kanayama law + static inverse of the nominal motor "
                   "model, no velocity feedback", _ideal),
+        AgentSpec("ppo", "PPO policy (voltages from observations), trained on "
+                  "TrackingRandom-v0", _sb3("ppo"), (MODELS / "ppo.zip").exists()),
+        AgentSpec("sac", "SAC policy, trained on TrackingRandom-v0", _sb3("sac"),
+                  (MODELS / "sac.zip").exists()),
+        AgentSpec("residual", "the paper agent + a PPO residual correction (<= 30% V_max)",
+                  _sb3("ppo_residual"), (MODELS / "ppo_residual.zip").exists()),
     )
 }  # fmt: skip
 """Agents by name."""

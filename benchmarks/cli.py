@@ -124,6 +124,28 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from agents.rl.train import TrainConfig, train
+
+    config = TrainConfig(
+        algo=args.algo,
+        steps=args.steps,
+        seed=args.seed,
+        residual=args.residual,
+        out_dir=Path(args.out),
+        eval_every=args.eval_every,
+        progress=not args.no_progress,
+    )
+    summary = train(config)
+    best = summary["best"]
+    print(
+        f"{config.stem}: {summary['steps']} steps in {summary['wall_time_s']:.0f} s; best "
+        f"validation RMS position error {best['val_rms_pos_err_m']:.4f} m, success "
+        f"{best['val_success']:.2f}; model {summary['model']}"
+    )
+    return 0
+
+
 def _perf(args: argparse.Namespace) -> int:
     from benchmarks import perf
 
@@ -186,6 +208,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/paper", help="output directory")
     p.add_argument("--seconds", type=float, default=30.0, help="episode length [s]")
     p.set_defaults(func=_reproduce)
+
+    p = sub.add_parser("train", help="train an SB3 policy on annav/TrackingRandom-v0")
+    p.add_argument("--algo", choices=["ppo", "sac", "td3"], default="ppo")
+    p.add_argument("--steps", type=int, default=None, help="env steps (default: the YAML's)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--residual", action="store_true", help="learn a correction on top of the paper agent"
+    )
+    p.add_argument("--out", default="results/train", help="output directory")
+    p.add_argument(
+        "--eval-every",
+        type=int,
+        default=200_000,
+        help="env steps between validations (best model kept)",
+    )
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_train)
 
     p = sub.add_parser("perf", help="measure env/agent steps per second against peers")
     p.add_argument("suites", nargs="*", default=["all"], help="env, agent, neural or all")

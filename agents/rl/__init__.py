@@ -1,0 +1,1 @@
+"""Reinforcement-learning agents: SB3 policies (pure and residual) and their training."""

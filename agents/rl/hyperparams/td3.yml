@@ -1,0 +1,14 @@
+# rl-zoo3 format; read by agents/rl/train.py.
+annav/TrackingRandom-v0:
+  n_envs: 8
+  n_timesteps: !!float 6e5
+  policy: 'MlpPolicy'
+  normalize: true
+  learning_starts: 10000
+  buffer_size: 1000000
+  batch_size: 256
+  learning_rate: !!float 1e-3
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 2
+  policy_kwargs: "dict(net_arch=[400, 300])"

@@ -1,0 +1,130 @@
+"""Residual RL: an SB3 policy that corrects the paper agent's voltages.
+
+``u = clip(u_paper + scale * V_max * a_rl, -V_max, V_max)`` with ``a_rl`` in ``[-1, 1]``:
+the paper's controller (Kanayama law + PID + online neural feed-forward) does the
+tracking, the policy learns what it misses. The policy sees the env observation plus the
+paper agent's command ``u_paper / V_max``.
+
+:class:`ResidualVecEnv` is the training environment (an SB3 ``VecEnv`` wrapper holding the
+batched paper agent); :class:`ResidualAgent` is the evaluation-time agent.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
+
+from agents.base import AgentContext, as_batch
+from agents.paper import KanayamaPIDNeuralAgent
+from agents.rl.policy import SB3Agent
+
+DEFAULT_SCALE = 0.3
+"""Residual authority: at most 30 % of V_max added to the paper agent's command."""
+
+
+def _augment(obs: np.ndarray, u_base: np.ndarray, v_max: float) -> np.ndarray:
+    return np.concatenate([obs, u_base / v_max], axis=1).astype(np.float32)
+
+
+class ResidualVecEnv(VecEnvWrapper):
+    """Training env: the policy's action is added to the paper agent's voltages.
+
+    Args:
+        venv: An :class:`~annav_gym.vector.sb3.SB3TrackingVecEnv` with
+            ``normalize_actions=False`` (volts).
+        scale: Residual authority as a fraction of V_max.
+    """
+
+    def __init__(self, venv: Any, scale: float = DEFAULT_SCALE) -> None:
+        if getattr(venv, "normalize_actions", True):
+            raise ValueError(
+                "ResidualVecEnv needs an SB3TrackingVecEnv with normalize_actions=False (volts)"
+            )
+        if not 0 < scale <= 1:
+            raise ValueError(f"scale must be in (0, 1], got {scale!r}")
+        self.ctx = AgentContext.from_env(venv)
+        self.base = KanayamaPIDNeuralAgent(self.ctx)
+        self.scale, self.v_max = scale, self.ctx.v_max
+        low = np.concatenate([venv.observation_space.low, -np.ones(2, np.float32)])
+        high = np.concatenate([venv.observation_space.high, np.ones(2, np.float32)])
+        super().__init__(
+            venv,
+            observation_space=spaces.Box(low, high, dtype=np.float32),
+            action_space=spaces.Box(-1.0, 1.0, (2,), np.float32),
+        )
+        self._u_base = np.zeros((venv.num_envs, 2))
+
+    def reset(self) -> VecEnvObs:
+        """Reset all robots and the paper agent."""
+        obs: Any = self.venv.reset()
+        self._u_base, _ = self.base.predict(obs, episode_start=np.ones(self.num_envs, bool))
+        return _augment(obs, self._u_base, self.v_max)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        """Send ``u_paper + scale V_max a`` (clipped) to the robots."""
+        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2), -1, 1)
+        u = np.clip(self._u_base + self.scale * self.v_max * a, -self.v_max, self.v_max)
+        self.venv.step_async(u)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        """Step; the paper agent restarts the robots that were reset."""
+        result: Any = self.venv.step_wait()
+        obs, reward, dones, infos = result
+        last = self._u_base
+        self._u_base, _ = self.base.predict(obs, episode_start=dones)
+        for i in np.flatnonzero(dones):
+            term = infos[i]["terminal_observation"][None]
+            infos[i]["terminal_observation"] = _augment(term, last[i : i + 1], self.v_max)[0]
+        return _augment(obs, self._u_base, self.v_max), reward, dones, infos
+
+
+class ResidualAgent:
+    """Evaluation: the paper agent plus the trained residual policy.
+
+    Args:
+        context: Env metadata.
+        policy: The residual :class:`SB3Agent` (trained on :class:`ResidualVecEnv`; its
+            context must describe the augmented observation, see :meth:`from_files`).
+        scale: Residual authority (must match training).
+    """
+
+    def __init__(
+        self, context: AgentContext, policy: SB3Agent, scale: float = DEFAULT_SCALE
+    ) -> None:
+        self.ctx, self.policy, self.scale = context, policy, scale
+        self.base = KanayamaPIDNeuralAgent(context)
+        self.obs_dim = len(context.obs_index)
+
+    @classmethod
+    def from_files(
+        cls, context: AgentContext, model_path: Any, scale: float = DEFAULT_SCALE
+    ) -> ResidualAgent:
+        """Load the residual policy saved by :func:`agents.rl.train.train`."""
+        index = dict(context.obs_index)
+        index.update({"u_paper_l": len(index), "u_paper_r": len(index) + 1})
+        policy_ctx = AgentContext(index, context.control_dt, context.v_max, context.robot)
+        return cls(context, SB3Agent(policy_ctx, model_path), scale)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """SB3-style predict (see :class:`agents.base.Agent`)."""
+        obs, single = as_batch(observation, self.obs_dim)
+        u_base, _ = self.base.predict(obs, episode_start=episode_start)
+        a, _ = self.policy.predict(
+            _augment(obs, u_base, self.ctx.v_max), deterministic=deterministic
+        )
+        u = np.clip(u_base + self.scale * a, -self.ctx.v_max, self.ctx.v_max)
+        return (u[0] if single else u), None
+
+    def reset(self) -> None:
+        """Forget the paper agent's per-episode state."""
+        self.base.reset()

@@ -1,0 +1,266 @@
+"""Train PPO, SAC or TD3 (pure or residual) on ``annav/TrackingRandom-v0``, reproducibly.
+
+One function, top to bottom: build the vectorised training env (N robots in one pymunk
+Space through :class:`~annav_gym.vector.sb3.SB3TrackingVecEnv`, observations normalised by
+SB3's ``VecNormalize``, actions in ``[-1, 1]``), read the algorithm's hyperparameters from
+an rl-zoo3-format YAML file, learn with periodic validation on fixed scenarios the policy
+never trains on, keep the best model, and write next to it the observation statistics,
+the learning curve (CSV + PNG) and a JSON summary (steps, wall time, seed, metrics).
+"""
+
+from __future__ import annotations
+
+import ast
+import csv
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.base import AgentContext
+from agents.rl.policy import ALGOS, ObsNormalizer, SB3Agent
+
+HYPERPARAMS = Path(__file__).parent / "hyperparams"
+ENV_ID = "annav/TrackingRandom-v0"
+VALIDATION = (("nominal-figure-eight", 1000), ("nominal-circle", 1001), ("payload-x2", 1002),
+              ("nominal-random-spline", 1003))  # fmt: skip
+"""Validation episodes (scenario, seed): seeds no benchmark run uses."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What to train.
+
+    Attributes:
+        algo: ``ppo``, ``sac`` or ``td3``.
+        steps: Environment steps (default: the YAML's ``n_timesteps``).
+        seed: Seed of the env, the policy and SB3.
+        residual: Train a residual policy on top of the paper agent.
+        out_dir: Where the model and its companions are written.
+        name: File stem (default ``<algo>`` or ``<algo>_residual``).
+        eval_every: Environment steps between validations.
+        hyperparams: Override YAML entries (same keys).
+        progress: Show a progress bar.
+        validation_steps: Length of each validation episode (control steps).
+    """
+
+    algo: str = "ppo"
+    steps: int | None = None
+    seed: int = 0
+    residual: bool = False
+    out_dir: Path = Path("results/train")
+    name: str | None = None
+    eval_every: int = 200_000
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    progress: bool = True
+    validation_steps: int = 1500
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ValueError(f"TrainConfig.algo must be one of {ALGOS}, got {self.algo!r}")
+        if self.steps is not None and self.steps < 1:
+            raise ValueError(f"TrainConfig.steps must be >= 1, got {self.steps!r}")
+
+    @property
+    def stem(self) -> str:
+        """File stem of the outputs."""
+        return self.name or (f"{self.algo}_residual" if self.residual else self.algo)
+
+
+def load_hyperparams(algo: str, env_id: str = ENV_ID) -> dict[str, Any]:
+    """The rl-zoo3-format entry of ``env_id`` in ``hyperparams/<algo>.yml``."""
+    import yaml
+
+    data = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text())
+    if env_id not in data:
+        raise ValueError(f"{algo}.yml has no entry for {env_id}; it has {sorted(data)}")
+    return dict(data[env_id])
+
+
+def _policy_kwargs(value: Any) -> dict[str, Any]:
+    """rl-zoo3 writes ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``: parse it safely."""
+    if isinstance(value, dict) or value is None:
+        return dict(value or {})
+    parsed = _literal(ast.parse(str(value), mode="eval").body)
+    if not isinstance(parsed, dict):
+        raise ValueError(f"policy_kwargs must look like dict(...), got {value!r}")
+    return parsed
+
+
+def _literal(node: ast.expr) -> Any:
+    """Literals, nested ``dict(k=v)`` calls and ``nn.<Activation>`` names; nothing else."""
+    if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "dict" and not node.args:
+        return {str(kw.arg): _literal(kw.value) for kw in node.keywords}
+    if isinstance(node, ast.Attribute) and getattr(node.value, "id", "") == "nn":
+        import torch.nn as nn
+
+        return getattr(nn, node.attr)
+    if isinstance(node, ast.List):
+        return [_literal(e) for e in node.elts]
+    return ast.literal_eval(node)
+
+
+def validate(
+    agent_factory: Any, episodes: tuple[tuple[str, int], ...] = VALIDATION, steps: int = 1500
+) -> dict[str, float]:
+    """Mean RMS position error and success rate of an agent on the validation episodes."""
+    from annav_gym.metrics import EpisodeRecorder
+    from benchmarks.scenarios import get
+
+    rms, success = [], []
+    for name, seed in episodes:
+        scenario = get(name)
+        env = scenario.make_env(seed, max_episode_steps=steps)
+        agent = agent_factory(AgentContext.from_env(env))
+        rec = EpisodeRecorder(env.unwrapped.control_dt, env.unwrapped.v_max)  # type: ignore[attr-defined]
+        obs, info = env.reset(seed=seed)
+        rec.add(info)
+        start = np.array([True])
+        for _ in range(steps):
+            action, _ = agent.predict(obs, episode_start=start)
+            start[0] = False
+            obs, _, terminated, truncated, info = env.step(action)
+            rec.add(info)
+            if terminated or truncated:
+                break
+        m = rec.metrics()
+        rms.append(m["rms_pos_err_m"])
+        success.append(m["success"])
+    return {"val_rms_pos_err_m": float(np.mean(rms)), "val_success": float(np.mean(success))}
+
+
+def _make_env(config: TrainConfig, n_envs: int, normalize: bool) -> Any:
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from agents.rl.residual import ResidualVecEnv
+    from annav_gym.vector.sb3 import SB3TrackingVecEnv
+
+    base = SB3TrackingVecEnv(n_envs, normalize_actions=not config.residual, randomize=True)
+    venv: Any = ResidualVecEnv(base) if config.residual else base
+    venv = VecMonitor(venv)
+    if normalize:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0)
+    venv.seed(config.seed)
+    return venv
+
+
+def train(config: TrainConfig) -> dict[str, Any]:
+    """Train, validate, keep the best model; return the summary (also written as JSON)."""
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents.rl.residual import ResidualAgent
+
+    hp = load_hyperparams(config.algo)
+    hp.update(config.hyperparams)
+    n_envs, normalize = int(hp.pop("n_envs", 8)), bool(hp.pop("normalize", True))
+    steps = int(config.steps or hp.pop("n_timesteps"))
+    hp.pop("n_timesteps", None)
+    policy = hp.pop("policy", "MlpPolicy")
+    hp["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
+    out = Path(config.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    venv = _make_env(config, n_envs, normalize)
+    try:
+        import tensorboard  # noqa: F401
+
+        tb_dir: str | None = str(out / "tb")
+    except ImportError:
+        tb_dir = None
+    algo_cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[config.algo]
+    model = algo_cls(policy, venv, seed=config.seed, device="cpu", verbose=0,
+                     tensorboard_log=tb_dir, **hp)  # fmt: skip
+    model_path = out / f"{config.stem}.zip"
+    norm_path = out / f"{config.stem}.norm.npz"
+
+    def snapshot_agent(ctx: AgentContext) -> Any:
+        norm = ObsNormalizer.from_vec_normalize(venv) if normalize else None
+        if config.residual:
+            index = dict(ctx.obs_index)
+            index.update({"u_paper_l": len(index), "u_paper_r": len(index) + 1})
+            pctx = AgentContext(index, ctx.control_dt, ctx.v_max, ctx.robot)
+            return ResidualAgent(ctx, SB3Agent(pctx, model, norm))
+        return SB3Agent(ctx, model, norm)
+
+    curve: list[dict[str, float]] = []
+    best = {"val_rms_pos_err_m": np.inf}
+    t0 = time.perf_counter()
+
+    class Validation(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_eval = config.eval_every
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=steps, unit="step", disable=not config.progress, desc=f"train {config.stem}"
+            )
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            if self.num_timesteps >= self.next_eval:
+                self.next_eval += config.eval_every
+                self.evaluate()
+            return True
+
+        def evaluate(self) -> None:
+            row = {
+                "steps": float(self.num_timesteps),
+                "wall_s": time.perf_counter() - t0,
+                **validate(snapshot_agent, steps=config.validation_steps),
+            }
+            curve.append(row)
+            better = (
+                row["val_success"] >= best.get("val_success", 0.0)
+                and row["val_rms_pos_err_m"] < best["val_rms_pos_err_m"]
+            )
+            if better or len(curve) == 1:
+                best.update(row)
+                model.save(str(model_path))
+                if normalize:
+                    ObsNormalizer.from_vec_normalize(venv).save(norm_path)
+
+    callback = Validation()
+    model.learn(steps, callback=callback, tb_log_name=config.stem)
+    if not curve or curve[-1]["steps"] < model.num_timesteps:
+        callback.evaluate()
+    callback.bar.close()
+    summary = {"config": {k: str(v) if isinstance(v, Path) else v
+                          for k, v in asdict(config).items()},
+               "hyperparams": {k: repr(v) for k, v in hp.items()}, "n_envs": n_envs,
+               "steps": int(model.num_timesteps), "wall_time_s": time.perf_counter() - t0,
+               "best": best, "model": str(model_path)}  # fmt: skip
+    _write_curve(out / f"{config.stem}_curve", curve)
+    (out / f"{config.stem}.json").write_text(json.dumps(summary, indent=2, default=float))
+    return summary
+
+
+def _write_curve(stem: Path, curve: list[dict[str, float]]) -> None:
+    with open(stem.with_suffix(".csv"), "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(curve[0]))
+        writer.writeheader()
+        writer.writerows(curve)
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6, 3.5))
+    ax = fig.add_subplot()
+    ax.plot([c["steps"] for c in curve], [c["val_rms_pos_err_m"] for c in curve], marker="o")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("validation RMS position error [m]")
+    ax.set_yscale("log")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(stem.with_suffix(".png"), dpi=120)
+
+
+def load_agent(stem: Path, context: AgentContext) -> Any:
+    """The agent saved under ``<stem>.zip`` (residual if the stem ends in ``_residual``)."""
+    from agents.rl.residual import ResidualAgent
+
+    zip_path = Path(f"{stem}.zip")
+    if Path(stem).name.endswith("_residual"):
+        return ResidualAgent.from_files(context, zip_path)
+    return SB3Agent(context, zip_path)

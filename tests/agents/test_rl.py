@@ -1,0 +1,99 @@
+"""RL agents: tiny training runs that save, load and predict; SB3 tools on our agents."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+
+import annav_gym  # noqa: F401
+from agents.base import Agent, AgentContext
+from agents.rl.policy import SB3Agent, load_model
+from agents.rl.train import TrainConfig, _policy_kwargs, load_agent, load_hyperparams, train
+
+TINY = {
+    "ppo": {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1},
+    "sac": {"n_envs": 2, "learning_starts": 64, "buffer_size": 2000, "batch_size": 32,
+            "gradient_steps": 1, "policy_kwargs": "dict(net_arch=[32, 32])"},
+    "td3": {"n_envs": 2, "learning_starts": 64, "buffer_size": 2000, "batch_size": 32,
+            "gradient_steps": 1, "policy_kwargs": "dict(net_arch=[32, 32])"},
+}  # fmt: skip
+
+
+def tiny_train(tmp_path, algo, residual=False):
+    config = TrainConfig(algo=algo, steps=256, seed=3, residual=residual, out_dir=tmp_path,
+                         eval_every=128, hyperparams=TINY[algo], progress=False,
+                         validation_steps=30)  # fmt: skip
+    return config, train(config)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_tiny_training_saves_loads_and_predicts(tmp_path, algo):
+    config, summary = tiny_train(tmp_path, algo)
+    stem = tmp_path / config.stem
+    for suffix in (".zip", ".norm.npz", ".json", "_curve.csv", "_curve.png"):
+        assert (tmp_path / f"{config.stem}{suffix}").exists(), suffix
+    assert summary["steps"] >= 256 and np.isfinite(summary["best"]["val_rms_pos_err_m"])
+    env = gym.make("annav/Tracking-v0")
+    ctx = AgentContext.from_env(env)
+    agent = load_agent(stem, ctx)
+    assert isinstance(agent, Agent)
+    obs = np.stack([env.reset(seed=s)[0] for s in range(5)])
+    u, _ = agent.predict(obs)
+    assert u.shape == (5, 2) and np.all(np.abs(u) <= ctx.v_max)
+    # saved and loaded again: the same actions; the saved normalisation matters
+    agent.model.save(tmp_path / f"{algo}_copy.zip")
+    agent.normalizer.save(tmp_path / f"{algo}_copy.norm.npz")
+    again = SB3Agent(ctx, tmp_path / f"{algo}_copy.zip")
+    np.testing.assert_array_equal(again.predict(obs)[0], u)
+    raw = SB3Agent(ctx, load_model(tmp_path / f"{config.stem}.zip", algo))
+    assert not np.allclose(raw.predict(obs)[0], u)
+    np.testing.assert_allclose(agent.predict(obs[0])[0], u[0], rtol=1e-5, atol=1e-6)
+
+
+def test_evaluate_policy_accepts_sb3_agent(tmp_path):
+    config, _ = tiny_train(tmp_path, "ppo")
+    venv = make_vec_env(
+        "annav/Tracking-v0",
+        n_envs=2,
+        seed=0,
+        env_kwargs={"max_episode_steps": None},
+        wrapper_kwargs=None,
+    )
+    agent = load_agent(tmp_path / config.stem, AgentContext.from_env(venv.envs[0]))
+    mean, std = evaluate_policy(agent, venv, n_eval_episodes=2, warn=False)
+    assert np.isfinite(mean) and np.isfinite(std)
+
+
+def test_residual_agent_stays_near_the_paper_agent(tmp_path):
+    from agents.paper import KanayamaPIDNeuralAgent
+    from agents.rl.residual import DEFAULT_SCALE
+
+    config, _ = tiny_train(tmp_path, "ppo", residual=True)
+    env = gym.make("annav/Tracking-v0")
+    ctx = AgentContext.from_env(env)
+    residual = load_agent(tmp_path / config.stem, ctx)
+    paper = KanayamaPIDNeuralAgent(ctx)
+    obs, _ = env.reset(seed=0, options={"initial_offset": [0.2, 0.1, 0.1]})
+    start = np.array([True])
+    for _ in range(20):
+        u, _ = residual.predict(obs, episode_start=start)
+        u_paper, _ = paper.predict(obs, episode_start=start)
+        start[0] = False
+        assert np.all(np.abs(u - u_paper) <= DEFAULT_SCALE * ctx.v_max + 1e-9)
+        obs, *_ = env.step(u)
+
+
+def test_hyperparams_are_rl_zoo_entries():
+    for algo in ("ppo", "sac", "td3"):
+        hp = load_hyperparams(algo)
+        assert {"n_envs", "n_timesteps", "policy"} <= set(hp)
+        assert isinstance(_policy_kwargs(hp.get("policy_kwargs")), dict)
+    kwargs = _policy_kwargs("dict(net_arch=dict(pi=[8], vf=[8]), activation_fn=nn.Tanh)")
+    assert (
+        kwargs["net_arch"] == {"pi": [8], "vf": [8]} and kwargs["activation_fn"].__name__ == "Tanh"
+    )
+    with pytest.raises(ValueError, match="dict"):
+        _policy_kwargs("[1, 2]")
+    with pytest.raises(ValueError, match="algo"):
+        TrainConfig(algo="a2c")
