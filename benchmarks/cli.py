@@ -12,6 +12,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from annav_gym import __version__
 
@@ -37,6 +38,28 @@ def parse_seeds(text: str) -> list[int]:
     if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
         raise argparse.ArgumentTypeError(f"seeds must be distinct integers >= 0, got {text!r}")
     return seeds
+
+
+def parse_hyperparams(items: Sequence[str]) -> dict[str, Any]:
+    """Parse rl-zoo3-style overrides: ``["learning_rate:1e-4"]`` -> ``{"learning_rate": 1e-4}``.
+
+    Values are read as YAML scalars (and numbers such as ``1e-4`` as floats).
+    """
+    import yaml
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition(":")
+        if not sep or not key:
+            raise ValueError(f"--hyperparams takes KEY:VALUE items, got {item!r}")
+        parsed = yaml.safe_load(value)
+        if isinstance(parsed, str):  # PyYAML reads 1e-4 as a string
+            try:
+                parsed = float(parsed)
+            except ValueError:
+                pass
+        out[key] = parsed
+    return out
 
 
 def _names(values: list[str] | None) -> list[str]:
@@ -135,6 +158,8 @@ def _train(args: argparse.Namespace) -> int:
         out_dir=Path(args.out),
         eval_every=args.eval_every,
         progress=not args.no_progress,
+        torch_threads=args.torch_threads,
+        hyperparams=parse_hyperparams(args.hyperparams),
     )
     summary = train(config)
     best = summary["best"]
@@ -222,6 +247,16 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=200_000,
         help="env steps between validations (best model kept)",
+    )
+    p.add_argument(
+        "--hyperparams",
+        nargs="*",
+        default=[],
+        metavar="KEY:VALUE",
+        help="override YAML entries, rl-zoo3 style (e.g. learning_rate:1e-4)",
+    )
+    p.add_argument(
+        "--torch-threads", type=int, default=2, help="torch threads while learning (default 2)"
     )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_train)

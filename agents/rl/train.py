@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import csv
+import inspect
 import json
 import time
 from dataclasses import asdict, dataclass, field
@@ -28,6 +29,8 @@ ENV_ID = "annav/TrackingRandom-v0"
 VALIDATION = (("nominal-figure-eight", 1000), ("nominal-circle", 1001), ("payload-x2", 1002),
               ("nominal-random-spline", 1003))  # fmt: skip
 """Validation episodes (scenario, seed): seeds no benchmark run uses."""
+ZOO_KEYS = {"n_envs", "n_timesteps", "normalize", "policy"}
+"""rl-zoo3 entries that are not arguments of the algorithm's constructor."""
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,9 @@ class TrainConfig:
         hyperparams: Override YAML entries (same keys).
         progress: Show a progress bar.
         validation_steps: Length of each validation episode (control steps).
+        torch_threads: Torch intra-op threads while learning (set at the start, restored
+            after each validation). Float results depend on it, so the same seed and the
+            same count give the same weights; 2 is what the shipped models used.
     """
 
     algo: str = "ppo"
@@ -57,12 +63,17 @@ class TrainConfig:
     hyperparams: dict[str, Any] = field(default_factory=dict)
     progress: bool = True
     validation_steps: int = 1500
+    torch_threads: int = 2
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
             raise ValueError(f"TrainConfig.algo must be one of {ALGOS}, got {self.algo!r}")
         if self.steps is not None and self.steps < 1:
             raise ValueError(f"TrainConfig.steps must be >= 1, got {self.steps!r}")
+        if self.eval_every < 1:
+            raise ValueError(f"TrainConfig.eval_every must be >= 1, got {self.eval_every!r}")
+        if self.torch_threads < 1:
+            raise ValueError(f"TrainConfig.torch_threads must be >= 1, got {self.torch_threads!r}")
 
     @property
     def stem(self) -> str:
@@ -150,10 +161,18 @@ def _make_env(config: TrainConfig, n_envs: int, normalize: bool) -> Any:
 def train(config: TrainConfig) -> dict[str, Any]:
     """Train, validate, keep the best model; return the summary (also written as JSON)."""
     import stable_baselines3 as sb3
+    import torch
     from stable_baselines3.common.callbacks import BaseCallback
 
     from agents.rl.residual import ResidualAgent
 
+    algo_cls: Any = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[config.algo]
+    allowed = (set(inspect.signature(algo_cls).parameters) | ZOO_KEYS) - {"env"}
+    unknown = sorted(set(config.hyperparams) - allowed)
+    if unknown:
+        raise ValueError(
+            f"unknown {config.algo} hyperparameters {unknown}; allowed: {sorted(allowed)}"
+        )
     hp = load_hyperparams(config.algo)
     hp.update(config.hyperparams)
     n_envs, normalize = int(hp.pop("n_envs", 8)), bool(hp.pop("normalize", True))
@@ -163,6 +182,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
     hp["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
     out = Path(config.out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(config.torch_threads)
     venv = _make_env(config, n_envs, normalize)
     try:
         import tensorboard  # noqa: F401
@@ -170,7 +190,6 @@ def train(config: TrainConfig) -> dict[str, Any]:
         tb_dir: str | None = str(out / "tb")
     except ImportError:
         tb_dir = None
-    algo_cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[config.algo]
     model = algo_cls(policy, venv, seed=config.seed, device="cpu", verbose=0,
                      tensorboard_log=tb_dir, **hp)  # fmt: skip
     model_path = out / f"{config.stem}.zip"
@@ -212,7 +231,9 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 "wall_s": time.perf_counter() - t0,
                 **validate(snapshot_agent, steps=config.validation_steps),
             }
+            torch.set_num_threads(config.torch_threads)  # the agents set one thread
             curve.append(row)
+            _write_curve_csv(out / f"{config.stem}_curve.csv", curve)  # survives a kill
             better = (
                 row["val_success"] >= best.get("val_success", 0.0)
                 and row["val_rms_pos_err_m"] < best["val_rms_pos_err_m"]
@@ -238,11 +259,15 @@ def train(config: TrainConfig) -> dict[str, Any]:
     return summary
 
 
-def _write_curve(stem: Path, curve: list[dict[str, float]]) -> None:
-    with open(stem.with_suffix(".csv"), "w", newline="") as f:
+def _write_curve_csv(path: Path, curve: list[dict[str, float]]) -> None:
+    with open(path, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(curve[0]))
         writer.writeheader()
         writer.writerows(curve)
+
+
+def _write_curve(stem: Path, curve: list[dict[str, float]]) -> None:
+    _write_curve_csv(stem.with_suffix(".csv"), curve)
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6, 3.5))

@@ -97,3 +97,57 @@ def test_hyperparams_are_rl_zoo_entries():
         _policy_kwargs("[1, 2]")
     with pytest.raises(ValueError, match="algo"):
         TrainConfig(algo="a2c")
+
+
+def test_training_is_seeded(tmp_path):
+    """Same config and seed, two runs: the same validation curve and the same weights."""
+    _, first = tiny_train(tmp_path / "a", "ppo")
+    _, second = tiny_train(tmp_path / "b", "ppo")
+    assert first["best"]["val_rms_pos_err_m"] == second["best"]["val_rms_pos_err_m"]
+    a = (tmp_path / "a" / "ppo_curve.csv").read_text().splitlines()
+    b = (tmp_path / "b" / "ppo_curve.csv").read_text().splitlines()
+    assert [r.split(",")[::2] for r in a] == [r.split(",")[::2] for r in b]  # steps, RMS
+    ctx = AgentContext.from_env(gym.make("annav/Tracking-v0"))
+    wa = load_agent(tmp_path / "a" / "ppo", ctx).model.policy.state_dict()
+    wb = load_agent(tmp_path / "b" / "ppo", ctx).model.policy.state_dict()
+    assert all(np.array_equal(wa[k].numpy(), wb[k].numpy()) for k in wa)
+
+
+def _drive(name, scenario, seed):
+    from annav_gym.metrics import EpisodeRecorder
+    from benchmarks.agents import make_agent
+
+    env = scenario.make_env(seed)
+    agent = make_agent(name, AgentContext.from_env(env), scenario)
+    rec = EpisodeRecorder(env.unwrapped.control_dt, env.unwrapped.v_max)
+    obs, info = env.reset(seed=seed)
+    rec.add(info)
+    start, done = np.array([True]), False
+    while not done:
+        action, _ = agent.predict(obs, episode_start=start)
+        start[0] = False
+        obs, _, terminated, truncated, info = env.step(action)
+        rec.add(info)
+        done = terminated or truncated
+    return rec.metrics()
+
+
+@pytest.mark.parametrize("name", ["ppo", "sac", "residual"])
+def test_shipped_policy_tracks_a_nominal_reference(name):
+    """Each shipped model loads through the benchmark's registry, never loses a nominal
+    figure-eight (30 s) and tracks it within 2x the paper agent's RMS position error."""
+    from benchmarks.agents import AGENTS
+    from benchmarks.scenarios import get
+
+    if not AGENTS[name].default:
+        pytest.skip(f"{name} policy not shipped")
+    scenario = get("nominal-figure-eight")
+    m, paper = _drive(name, scenario, 7), _drive("paper", scenario, 7)
+    assert m["success"] == 1.0 and m["rms_pos_err_m"] < 2 * paper["rms_pos_err_m"], (m, paper)
+
+
+def test_train_config_rejects_bad_values():
+    with pytest.raises(ValueError, match="torch_threads"):
+        TrainConfig(torch_threads=0)
+    with pytest.raises(ValueError, match="eval_every"):
+        TrainConfig(eval_every=0)

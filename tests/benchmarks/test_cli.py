@@ -36,3 +36,17 @@ def test_perf_table_format():
     rows = [perf.Measurement("x", 1234.0, (1000.0, 1500.0), "note")]
     text = perf.format_table(rows)
     assert "1,234" in text and "note" in text
+
+
+def test_hyperparams_overrides_parse_like_rl_zoo():
+    parsed = cli.parse_hyperparams(["learning_rate:1e-4", "n_epochs:5", "policy_kwargs:dict(a=1)"])
+    assert parsed == {"learning_rate": 1e-4, "n_epochs": 5, "policy_kwargs": "dict(a=1)"}
+    with pytest.raises(ValueError, match="KEY:VALUE"):
+        cli.parse_hyperparams(["learning_rate=1e-4"])
+
+
+def test_train_rejects_a_misspelt_hyperparameter(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["train", "--algo", "ppo", "--steps", "64", "--hyperparams", "learnig_rate:0.1"])
+    assert exc.value.code == 2
+    assert "learnig_rate" in capsys.readouterr().err
