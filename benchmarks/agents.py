@@ -73,7 +73,7 @@ def _sb3(stem: str) -> Callable[[AgentContext, Scenario], Agent]:
                 f"the {stem} policy is not shipped ({path} missing); train it with "
                 f"annav-bench train (see agents/models/README.md)"
             )
-        agent: Agent = load_agent(MODELS / stem, ctx)
+        agent: Agent = load_agent(MODELS / stem, ctx, _paper_config(scenario))
         return agent
 
     return factory
@@ -91,7 +91,7 @@ AGENTS: dict[str, AgentSpec] = {
                   "TrackingRandom-v0", _sb3("ppo"), (MODELS / "ppo.zip").exists()),
         AgentSpec("sac", "SAC policy, trained on TrackingRandom-v0", _sb3("sac"),
                   (MODELS / "sac.zip").exists()),
-        AgentSpec("residual", "the paper agent + a PPO residual correction (<= 30% V_max)",
+        AgentSpec("residual", "the paper agent + a PPO residual voltage correction",
                   _sb3("ppo_residual"), (MODELS / "ppo_residual.zip").exists()),
     )
 }  # fmt: skip

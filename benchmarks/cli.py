@@ -155,6 +155,7 @@ def _train(args: argparse.Namespace) -> int:
         steps=args.steps,
         seed=args.seed,
         residual=args.residual,
+        residual_scale=args.residual_scale,
         out_dir=Path(args.out),
         eval_every=args.eval_every,
         progress=not args.no_progress,
@@ -240,6 +241,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--residual", action="store_true", help="learn a correction on top of the paper agent"
+    )
+    p.add_argument(
+        "--residual-scale",
+        type=float,
+        default=1.0,
+        help="residual authority as a fraction of V_max (default 1)",
     )
     p.add_argument("--out", default="results/train", help="output directory")
     p.add_argument(

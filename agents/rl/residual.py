@@ -11,6 +11,8 @@ batched paper agent); :class:`ResidualAgent` is the evaluation-time agent.
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,11 +21,16 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from agents.base import AgentContext, as_batch
-from agents.paper import KanayamaPIDNeuralAgent
+from agents.paper import KanayamaPIDNeuralAgent, PaperAgentConfig
 from agents.rl.policy import SB3Agent
 
-DEFAULT_SCALE = 0.3
-"""Residual authority: at most 30 % of V_max added to the paper agent's command."""
+DEFAULT_SCALE = 1.0
+"""Residual authority as a fraction of V_max (the sum is still clipped to +-V_max).
+
+Full authority: with 0.3 the policy learned almost nothing (validation RMS 0.0356 m vs the
+paper agent's 0.0361 m after 1 M steps), because the PID's integral action and the online
+network absorb a bounded voltage correction within their time constants; with 1.0 it
+reaches 0.0138 m in 800 k steps (agents/models/README.md)."""
 
 
 def _augment(obs: np.ndarray, u_base: np.ndarray, v_max: float) -> np.ndarray:
@@ -90,24 +97,42 @@ class ResidualAgent:
         policy: The residual :class:`SB3Agent` (trained on :class:`ResidualVecEnv`; its
             context must describe the augmented observation, see :meth:`from_files`).
         scale: Residual authority (must match training).
+        base_config: Configuration of the paper agent underneath (default: the one it was
+            trained with; benchmark scenarios that prescribe the paper's gains pass them).
     """
 
     def __init__(
-        self, context: AgentContext, policy: SB3Agent, scale: float = DEFAULT_SCALE
+        self,
+        context: AgentContext,
+        policy: SB3Agent,
+        scale: float = DEFAULT_SCALE,
+        base_config: PaperAgentConfig | None = None,
     ) -> None:
         self.ctx, self.policy, self.scale = context, policy, scale
-        self.base = KanayamaPIDNeuralAgent(context)
+        self.base = KanayamaPIDNeuralAgent(context, base_config)
         self.obs_dim = len(context.obs_index)
 
     @classmethod
     def from_files(
-        cls, context: AgentContext, model_path: Any, scale: float = DEFAULT_SCALE
+        cls,
+        context: AgentContext,
+        model_path: Any,
+        scale: float | None = None,
+        base_config: PaperAgentConfig | None = None,
     ) -> ResidualAgent:
-        """Load the residual policy saved by :func:`agents.rl.train.train`."""
+        """Load the residual policy saved by :func:`agents.rl.train.train`.
+
+        ``scale`` defaults to the one recorded in the training summary next to the model
+        (``<stem>.json``), else :data:`DEFAULT_SCALE`.
+        """
+        if scale is None:
+            summary = Path(model_path).with_suffix(".json")
+            config = json.loads(summary.read_text())["config"] if summary.exists() else {}
+            scale = float(config.get("residual_scale", DEFAULT_SCALE))
         index = dict(context.obs_index)
         index.update({"u_paper_l": len(index), "u_paper_r": len(index) + 1})
         policy_ctx = AgentContext(index, context.control_dt, context.v_max, context.robot)
-        return cls(context, SB3Agent(policy_ctx, model_path), scale)
+        return cls(context, SB3Agent(policy_ctx, model_path), scale, base_config)
 
     def predict(
         self,

@@ -42,6 +42,8 @@ class TrainConfig:
         steps: Environment steps (default: the YAML's ``n_timesteps``).
         seed: Seed of the env, the policy and SB3.
         residual: Train a residual policy on top of the paper agent.
+        residual_scale: Its authority as a fraction of V_max (see
+            :data:`agents.rl.residual.DEFAULT_SCALE`).
         out_dir: Where the model and its companions are written.
         name: File stem (default ``<algo>`` or ``<algo>_residual``).
         eval_every: Environment steps between validations.
@@ -57,6 +59,7 @@ class TrainConfig:
     steps: int | None = None
     seed: int = 0
     residual: bool = False
+    residual_scale: float = 1.0
     out_dir: Path = Path("results/train")
     name: str | None = None
     eval_every: int = 200_000
@@ -70,6 +73,10 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.algo must be one of {ALGOS}, got {self.algo!r}")
         if self.steps is not None and self.steps < 1:
             raise ValueError(f"TrainConfig.steps must be >= 1, got {self.steps!r}")
+        if not 0 < self.residual_scale <= 1:
+            raise ValueError(
+                f"TrainConfig.residual_scale must be in (0, 1], got {self.residual_scale!r}"
+            )
         if self.eval_every < 1:
             raise ValueError(f"TrainConfig.eval_every must be >= 1, got {self.eval_every!r}")
         if self.torch_threads < 1:
@@ -150,7 +157,7 @@ def _make_env(config: TrainConfig, n_envs: int, normalize: bool) -> Any:
     from annav_gym.vector.sb3 import SB3TrackingVecEnv
 
     base = SB3TrackingVecEnv(n_envs, normalize_actions=not config.residual, randomize=True)
-    venv: Any = ResidualVecEnv(base) if config.residual else base
+    venv: Any = ResidualVecEnv(base, config.residual_scale) if config.residual else base
     venv = VecMonitor(venv)
     if normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0)
@@ -201,7 +208,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
             index = dict(ctx.obs_index)
             index.update({"u_paper_l": len(index), "u_paper_r": len(index) + 1})
             pctx = AgentContext(index, ctx.control_dt, ctx.v_max, ctx.robot)
-            return ResidualAgent(ctx, SB3Agent(pctx, model, norm))
+            return ResidualAgent(ctx, SB3Agent(pctx, model, norm), config.residual_scale)
         return SB3Agent(ctx, model, norm)
 
     curve: list[dict[str, float]] = []
@@ -281,11 +288,15 @@ def _write_curve(stem: Path, curve: list[dict[str, float]]) -> None:
     fig.savefig(stem.with_suffix(".png"), dpi=120)
 
 
-def load_agent(stem: Path, context: AgentContext) -> Any:
-    """The agent saved under ``<stem>.zip`` (residual if the stem ends in ``_residual``)."""
+def load_agent(stem: Path, context: AgentContext, base_config: Any = None) -> Any:
+    """The agent saved under ``<stem>.zip``.
+
+    A stem ending in ``_residual`` loads a :class:`ResidualAgent` whose paper agent uses
+    ``base_config`` (default: the paper agent's defaults, as in training).
+    """
     from agents.rl.residual import ResidualAgent
 
     zip_path = Path(f"{stem}.zip")
     if Path(stem).name.endswith("_residual"):
-        return ResidualAgent.from_files(context, zip_path)
+        return ResidualAgent.from_files(context, zip_path, base_config=base_config)
     return SB3Agent(context, zip_path)

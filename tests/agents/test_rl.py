@@ -20,8 +20,9 @@ TINY = {
 }  # fmt: skip
 
 
-def tiny_train(tmp_path, algo, residual=False):
+def tiny_train(tmp_path, algo, residual=False, **kwargs):
     config = TrainConfig(algo=algo, steps=256, seed=3, residual=residual, out_dir=tmp_path,
+                         **kwargs,
                          eval_every=128, hyperparams=TINY[algo], progress=False,
                          validation_steps=30)  # fmt: skip
     return config, train(config)
@@ -66,22 +67,25 @@ def test_evaluate_policy_accepts_sb3_agent(tmp_path):
 
 
 def test_residual_agent_stays_near_the_paper_agent(tmp_path):
+    """The loaded residual agent keeps the authority it was trained with (from its JSON)."""
     from agents.paper import KanayamaPIDNeuralAgent
-    from agents.rl.residual import DEFAULT_SCALE
 
-    config, _ = tiny_train(tmp_path, "ppo", residual=True)
+    config, _ = tiny_train(tmp_path, "ppo", residual=True, residual_scale=0.2)
     env = gym.make("annav/Tracking-v0")
     ctx = AgentContext.from_env(env)
     residual = load_agent(tmp_path / config.stem, ctx)
+    assert residual.scale == 0.2
     paper = KanayamaPIDNeuralAgent(ctx)
     obs, _ = env.reset(seed=0, options={"initial_offset": [0.2, 0.1, 0.1]})
-    start = np.array([True])
+    start, moved = np.array([True]), 0.0
     for _ in range(20):
         u, _ = residual.predict(obs, episode_start=start)
         u_paper, _ = paper.predict(obs, episode_start=start)
         start[0] = False
-        assert np.all(np.abs(u - u_paper) <= DEFAULT_SCALE * ctx.v_max + 1e-9)
+        assert np.all(np.abs(u - u_paper) <= 0.2 * ctx.v_max + 1e-9)
+        moved = max(moved, float(np.abs(u - u_paper).max()))
         obs, *_ = env.step(u)
+    assert moved > 0  # the policy does act
 
 
 def test_hyperparams_are_rl_zoo_entries():
@@ -151,3 +155,5 @@ def test_train_config_rejects_bad_values():
         TrainConfig(torch_threads=0)
     with pytest.raises(ValueError, match="eval_every"):
         TrainConfig(eval_every=0)
+    with pytest.raises(ValueError, match="residual_scale"):
+        TrainConfig(residual=True, residual_scale=1.5)
