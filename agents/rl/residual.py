@@ -33,6 +33,13 @@ network absorb a bounded voltage correction within their time constants; with 1.
 reaches 0.0138 m in 800 k steps (agents/models/README.md)."""
 
 
+def policy_context(context: AgentContext) -> AgentContext:
+    """The residual policy's view: the env observation plus ``u_paper / V_max`` (2 columns)."""
+    index = dict(context.obs_index)
+    index.update({"u_paper_l": len(index), "u_paper_r": len(index) + 1})
+    return AgentContext(index, context.control_dt, context.v_max, context.robot)
+
+
 def _augment(obs: np.ndarray, u_base: np.ndarray, v_max: float) -> np.ndarray:
     return np.concatenate([obs, u_base / v_max], axis=1).astype(np.float32)
 
@@ -129,10 +136,7 @@ class ResidualAgent:
             summary = Path(model_path).with_suffix(".json")
             config = json.loads(summary.read_text())["config"] if summary.exists() else {}
             scale = float(config.get("residual_scale", DEFAULT_SCALE))
-        index = dict(context.obs_index)
-        index.update({"u_paper_l": len(index), "u_paper_r": len(index) + 1})
-        policy_ctx = AgentContext(index, context.control_dt, context.v_max, context.robot)
-        return cls(context, SB3Agent(policy_ctx, model_path), scale, base_config)
+        return cls(context, SB3Agent(policy_context(context), model_path), scale, base_config)
 
     def predict(
         self,

@@ -171,7 +171,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from agents.rl.residual import ResidualAgent
+    from agents.rl.residual import ResidualAgent, policy_context
 
     algo_cls: Any = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[config.algo]
     allowed = (set(inspect.signature(algo_cls).parameters) | ZOO_KEYS) - {"env"}
@@ -205,10 +205,8 @@ def train(config: TrainConfig) -> dict[str, Any]:
     def snapshot_agent(ctx: AgentContext) -> Any:
         norm = ObsNormalizer.from_vec_normalize(venv) if normalize else None
         if config.residual:
-            index = dict(ctx.obs_index)
-            index.update({"u_paper_l": len(index), "u_paper_r": len(index) + 1})
-            pctx = AgentContext(index, ctx.control_dt, ctx.v_max, ctx.robot)
-            return ResidualAgent(ctx, SB3Agent(pctx, model, norm), config.residual_scale)
+            policy = SB3Agent(policy_context(ctx), model, norm)
+            return ResidualAgent(ctx, policy, config.residual_scale)
         return SB3Agent(ctx, model, norm)
 
     curve: list[dict[str, float]] = []
