@@ -361,8 +361,15 @@ PRESETS = {"pioneer_like": pioneer_like, "small_lab_robot": small_lab_robot}
 """Named robot presets (name -> factory)."""
 
 
-def make_robot(name: str) -> RobotParams:
-    """Return the preset called ``name``; ``ValueError`` lists the valid names."""
+def make_robot(name: str | RobotParams) -> RobotParams:
+    """Return the preset called ``name`` (a ``RobotParams`` passes through).
+
+    ``ValueError`` lists the valid names.
+    """
+    if isinstance(name, RobotParams):
+        return name
+    if not isinstance(name, str):
+        raise ValueError(f"robot must be a preset name or RobotParams, got {name!r}")
     try:
         return PRESETS[name]()
     except KeyError:

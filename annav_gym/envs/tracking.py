@@ -131,9 +131,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         randomization: RandomizationConfig | None = None,
         render_mode: str | None = None,
     ) -> None:
-        self.nominal = make_robot(robot) if isinstance(robot, str) else robot
-        if not isinstance(self.nominal, RobotParams):
-            raise ValueError(f"robot must be a preset name or RobotParams, got {robot!r}")
+        self.nominal = make_robot(robot)
         self.episodes = EpisodeSource(trajectory, trajectory_kwargs, perturbations,
                                       initial_offset, initial_offset_jitter, randomize,
                                       randomization)  # fmt: skip

@@ -85,7 +85,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
-        self.nominal = make_robot(robot) if isinstance(robot, str) else robot
+        self.nominal = make_robot(robot)
         self.episodes = EpisodeSource(trajectory, trajectory_kwargs, perturbations,
                                       initial_offset, initial_offset_jitter, randomize,
                                       randomization)  # fmt: skip

@@ -93,6 +93,10 @@ def test_spaces_seeding_and_reset_mask():
         venv.step(np.zeros((2, 2)))
     with pytest.raises(ValueError, match="finite"):
         venv.step(np.full((3, 2), np.nan))
+    with pytest.raises(ValueError, match="RobotParams"):
+        TrackingVectorEnv(num_envs=2, robot=3.0)
+    with pytest.raises(ValueError, match="pioneer_like"):
+        TrackingVectorEnv(num_envs=2, robot="pioneer")
 
 
 def test_next_step_autoreset_and_time_limit():
