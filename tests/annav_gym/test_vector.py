@@ -150,3 +150,24 @@ def test_sb3_adapter_trains_and_evaluates():
     agent = KanayamaPIDAgent(AgentContext.from_env(raw))
     mean, _ = evaluate_policy(agent, raw, n_eval_episodes=2, warn=False)
     assert mean > 0.5 * 100
+
+
+def test_sb3_adapter_scales_actions_as_rescale_action_does():
+    """Policy actions in [-1, 1]: robot i follows the single env under RescaleAction(-1, 1)."""
+    from gymnasium.wrappers import RescaleAction
+
+    from annav_gym.vector.sb3 import SB3TrackingVecEnv
+
+    rng = np.random.default_rng(5)
+    actions = rng.uniform(-1.0, 1.0, (40, 2, 2)).astype(np.float32)
+    venv = SB3TrackingVecEnv(num_envs=2, randomize=True)
+    venv.seed(11)
+    rows = [venv.reset()]
+    for a in actions:
+        rows.append(venv.step(a)[0])
+    for i in range(2):
+        one = np.ones(2, np.float32)
+        env = RescaleAction(gym.make("annav/TrackingRandom-v0"), -one, one)
+        obs, _ = env.reset(seed=11 + i)
+        single = [obs] + [env.step(a[i])[0] for a in actions]
+        np.testing.assert_allclose(np.array(rows)[:, i], np.array(single), rtol=0, atol=1e-6)
