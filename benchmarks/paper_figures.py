@@ -35,6 +35,7 @@ from agents.paper import KanayamaPIDAgent, KanayamaPIDNeuralAgent, NeuralSetting
 from annav_gym.envs.tracking import TrackingEnv
 from annav_gym.params import pioneer_like
 from annav_gym.perturbations import Perturbations
+from benchmarks.paper_plots import FIGURES, case_label, write_figures
 
 AGENTS = {"pid": KanayamaPIDAgent, "paper": KanayamaPIDNeuralAgent}
 """Agent names of :func:`run_episode`: PID only, and the paper (PID + neural feed-forward)."""
@@ -47,11 +48,6 @@ CASES = {
 
 TRAJECTORY = "figure_eight"
 TRAJECTORY_KWARGS: dict[str, Any] = {"size": 1.5, "speed": 0.4}
-FIGURES = tuple(
-    "fig2_velocity_pid fig3_velocity_feedforward fig4_motor_voltages fig5_velocity_errors "
-    "fig6_trajectory fig7_error_norm fig8_position_errors fig_lyapunov".split()
-)
-"""File stems written by :func:`reproduce_paper` (each as ``.png`` and ``.pdf``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -238,134 +234,6 @@ def _numbers(runs: dict[str, PaperRun]) -> dict[str, float]:
     return out
 
 
-# ------------------------------------------------------------------------- figures
-Line = tuple[np.ndarray, np.ndarray, str, str]  # x, y, matplotlib format, label
-_VEL = ((0, "v", "m/s"), (1, r"\omega", "rad/s"))
-
-
-def _save(fig: Any, out_dir: Path, stem: str) -> None:
-    """Write ``stem.png`` and ``stem.pdf`` and release the figure."""
-    for ext in ("png", "pdf"):
-        fig.savefig(out_dir / f"{stem}.{ext}", dpi=120)
-    fig.clf()
-
-
-def _panels(title: str, panels: Sequence[tuple[str, Sequence[Line]]]) -> tuple[Any, Any]:
-    """One column of time plots, one per ``(ylabel, lines)``; returns the figure and axes."""
-    from matplotlib.figure import Figure  # pyplot-free: Agg canvas, no global state
-
-    fig = Figure(figsize=(7.5, 0.8 + 2.4 * len(panels)), layout="constrained")
-    axes = fig.subplots(len(panels), 1, squeeze=False)[:, 0]
-    for ax, (ylabel, lines) in zip(axes, panels, strict=True):
-        for x, y, fmt, label in lines:
-            ax.plot(x, y, fmt, label=label, lw=1.1)
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="best", ncol=min(3, len(lines)), framealpha=0.8)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(title)
-    return fig, axes
-
-
-def _case_label(run: PaperRun, tex: bool = True) -> str:
-    """``q0 = [...], K = [...]`` of a run."""
-    (x, y, th), g = run.q0, run.gains
-    q0 = "$q_0$" if tex else "q0"
-    return (
-        f"{q0} = [{x:g} m, {y:g} m, {math.degrees(th):g} deg], K = [{g.k1:g}, {g.k2:g}, {g.k3:g}]"
-    )
-
-
-def _figures(runs: dict[str, PaperRun], out_dir: Path) -> None:
-    """Write every figure of :data:`FIGURES`."""
-    from matplotlib.figure import Figure
-
-    pid, ff, cases = runs["pid"], runs["ff"], {c: runs[c] for c in "ab"}
-    titles = (
-        "Fig. 2  Velocity control: PID control",
-        "Fig. 3  Velocity control: feed-forward control",
-    )
-    for run, title, stem in zip((pid, ff), titles, FIGURES, strict=False):
-        t = run.t_s
-        panels = [
-            (f"${s}$ [{unit}]", [
-                (t[:-1], run.eta_c[:, i], "-", f"${s}_c$ (command)"),
-                (t, run.eta[:, i], "--", f"${s}$ (robot)"),
-                (t, run.eta_r[:, i], ":", f"${s}_r$ (reference)"),
-            ])
-            for i, s, unit in _VEL
-        ]  # fmt: skip
-        _save(_panels(title, panels)[0], out_dir, stem)
-    tc = ff.t_s[:-1]
-    panels = [
-        (f"$U_{w}$ [V]", [
-            (tc, ff.u[:, i], "-", f"$U_{w} = U_{{fb}} + U_{{ff}}$"),
-            (tc, ff.u_fb[:, i], "-", "$U_{fb}$ (PID)"),
-            (tc, ff.u_ff[:, i], "-", "$U_{ff}$ (neural)"),
-        ])
-        for i, w in enumerate("lr")
-    ]  # fmt: skip
-    title = "Fig. 4  Feed-forward control: dc motor voltages (left, right wheel)"
-    _save(_panels(title, panels)[0], out_dir, FIGURES[2])
-    panels = [
-        (f"${s}_c - {s}$ [{unit}]", [
-            (tc, pid.velocity_error[:, i], "-", "PID only"),
-            (tc, ff.velocity_error[:, i], "-", "PID + neural feed-forward"),
-        ])
-        for i, s, unit in _VEL
-    ]  # fmt: skip
-    _save(_panels("Fig. 5  Errors on velocities", panels)[0], out_dir, FIGURES[3])
-
-    fig = Figure(figsize=(11.0, 5.8), layout="constrained")
-    for ax, (c, run) in zip(fig.subplots(1, 2), cases.items(), strict=True):
-        ax.plot(*run.reference_pose[:, :2].T, "--", color="grey", label="reference $q_r$")
-        ax.plot(*run.pose[:, :2].T, lw=1.2, label="robot $q$")
-        ax.plot(*run.pose[0, :2], "o", color="C3", label="robot start")
-        ax.plot(*run.reference_pose[0, :2], "x", color="k", label="reference start")
-        ax.set(xlabel="x [m]", ylabel="y [m]", aspect="equal")
-        ax.set_title(f"{c}) {_case_label(run)}", fontsize=10)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
-    fig.suptitle("Fig. 6  Trajectory tracking (PID + neural feed-forward)")
-    _save(fig, out_dir, FIGURES[4])
-
-    def norm(c: str, t0: float = 0.0) -> Line:
-        run = cases[c]
-        keep = run.t_s[:-1] >= t0 - 1e-9
-        y = np.linalg.norm(run.velocity_error, axis=1)
-        return run.t_s[:-1][keep], y[keep], "-", f"{c}) {_case_label(run)}"
-
-    panels = [
-        (r"$\|\eta_c - \eta\|$", [norm(c) for c in cases]),
-        (r"$\|\eta_c - \eta\|$ after 2 s", [norm(c, 2.0) for c in cases]),
-    ]
-    title = r"Fig. 7  Error norm $\|e_c\|$, $e_c = \eta_c - \eta$ [m/s, rad/s]"
-    _save(_panels(title, panels)[0], out_dir, FIGURES[5])
-    errs = [("$e_x$ [m]", 1.0), ("$e_y$ [m]", 1.0), (r"$e_\theta$ [deg]", 180.0 / math.pi)]
-    panels = [
-        (label, [(r.t_s, k * r.e_p[:, i], "-", f"{c})") for c, r in cases.items()])
-        for i, (label, k) in enumerate(errs)
-    ]
-    title = "Fig. 8  Positioning errors $e_p$ (fig. 6 cases a, b)"
-    _save(_panels(title, panels)[0], out_dir, FIGURES[6])
-
-    panels = [
-        ("V (eq. 7)", [(r.t_s, r.lyapunov, "-", f"{c}) V") for c, r in cases.items()]),
-        ("dV/dt [1/s]", [(r.t_s, r.lyapunov_dot, "-", f"{c}) dV/dt") for c, r in cases.items()]),
-    ]
-    title = "Eq. 7 along the fig. 6 runs (eq. 8 claims dV/dt <= 0; dots: dV/dt > 0)"
-    fig, axes = _panels(title, panels)
-    axes[0].set_yscale("log")
-    axes[1].set_yscale("symlog", linthresh=1e-5)
-    for i, (c, r) in enumerate(cases.items()):
-        up = r.lyapunov_dot > 0
-        label = f"{c}) dV/dt > 0: {100 * up.mean():.0f}% of samples"
-        axes[1].plot(r.t_s[up], r.lyapunov_dot[up], ".", ms=2.5, color=f"C{i}", label=label)
-    axes[1].legend(fontsize=8, loc="lower right", ncol=2)
-    _save(fig, out_dir, FIGURES[7])
-
-
-# ------------------------------------------------------------------------- report
 def _report(n: dict[str, float], runs: dict[str, PaperRun], seconds: float) -> str:
     """The text of ``paper_reproduction.md``."""
     rob, ff = pioneer_like(), runs["ff"]
@@ -386,10 +254,10 @@ def _report(n: dict[str, float], runs: dict[str, PaperRun], seconds: float) -> s
         "rad/s). Its speeds vary, so the velocity loops have work to do, and both fig-6 starts "
         "converge on it (on a 1 m circle case a needs about 11 s to get within 5 cm).",
         f"- Control period {ff.control_dt * 1e3:g} ms; episodes of {seconds:g} s.",
-        f"- Figs 2-5 use the fig-6a start and gains ({_case_label(ff, False)}); fig 2 PID "
+        f"- Figs 2-5 use the fig-6a start and gains ({case_label(ff, False)}); fig 2 PID "
         "only (`KanayamaPIDAgent`), figs 3-4 PID + neural feed-forward "
         "(`KanayamaPIDNeuralAgent`). Figs 6-8 use the latter: a) "
-        f"{_case_label(runs['a'], False)}; b) {_case_label(runs['b'], False)}.",
+        f"{case_label(runs['a'], False)}; b) {case_label(runs['b'], False)}.",
         "- Velocity error of a step: its command eta_c against the velocity reached at its end.",
         "",
         "## Numbers behind the figures",
@@ -484,7 +352,7 @@ def reproduce_paper(out_dir: Path, seconds: float = 30.0) -> dict[str, float]:
     runs.update(ff=runs["a"], pid_circle=run("pid", "a", "circle", circle))
     runs["ff_circle"] = run("paper", "a", "circle", circle)
     numbers = _numbers(runs)
-    _figures(runs, out_dir)
+    write_figures(runs, out_dir)
     (out_dir / "paper_reproduction.md").write_text(_report(numbers, runs, seconds))
     clean = {k: (None if math.isnan(v) else v) for k, v in numbers.items()}
     (out_dir / "paper_numbers.json").write_text(json.dumps(clean, indent=2, sort_keys=True) + "\n")

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from annav_gym.metrics import METRIC_INFO
-from benchmarks.report import EpisodeRecord, aggregate, load_results
+from benchmarks.report import aggregate
+from benchmarks.results import EpisodeRecord, load_results
 
 BAR_METRICS: tuple[str, ...] = (
     "rms_pos_err_m", "rms_heading_err_rad", "control_effort_v2s", "success",

@@ -22,21 +22,16 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
-import warnings
-import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from annav_gym.metrics import METRIC_INFO
-
-EPISODES_FILE = "episodes.jsonl"
-MANIFEST_FILE = "manifest.json"
+from benchmarks.results import EpisodeRecord, load_results
+from benchmarks.stats import bootstrap_ci, cell_rng, iqm
 
 MAIN_METRICS: tuple[str, ...] = (
     "rms_pos_err_m", "max_pos_err_m", "final_pos_err_m", "rms_heading_err_rad",
@@ -52,18 +47,6 @@ MAX_WIDTH = 120
 
 
 @dataclass(frozen=True)
-class EpisodeRecord:
-    """One finished episode (a line of ``episodes.jsonl``)."""
-
-    agent: str
-    scenario: str
-    seed: int
-    metrics: dict[str, float]
-    wall_time_s: float
-    steps: int
-
-
-@dataclass(frozen=True)
 class Aggregate:
     """Statistics of one metric of one (agent, scenario) cell over its seeds."""
 
@@ -76,133 +59,6 @@ class Aggregate:
     iqm: float
     ci_low: float
     ci_high: float
-
-
-def read_manifest_order(run_dir: Path) -> tuple[list[str], list[str]]:
-    """Agent and scenario names in manifest order (empty lists if there is no usable manifest)."""
-    try:
-        data = json.loads((run_dir / MANIFEST_FILE).read_text())
-    except (OSError, ValueError):
-        return [], []
-    config = data.get("config", data) if isinstance(data, dict) else {}
-
-    def names(key: str) -> list[str]:
-        out: list[str] = []
-        items = config.get(key, []) if isinstance(config, dict) else []
-        for item in items if isinstance(items, list) else []:
-            name = item.get("name") if isinstance(item, dict) else item
-            if isinstance(name, str) and name not in out:
-                out.append(name)
-        return out
-
-    return names("agents"), names("scenarios")
-
-
-def _parse(line: str) -> EpisodeRecord | None:
-    try:
-        r = json.loads(line)
-        agent, scenario, seed, raw = r["agent"], r["scenario"], r["seed"], r["metrics"]
-        if not (isinstance(agent, str) and isinstance(scenario, str) and isinstance(raw, dict)):
-            return None
-        if isinstance(seed, bool) or not float(seed).is_integer():
-            return None
-        metrics = {str(k): float(v) for k, v in raw.items() if isinstance(v, (int, float))}
-        return EpisodeRecord(agent, scenario, int(seed), metrics,
-                             float(r.get("wall_time_s", 0.0)), int(r.get("steps", 0)))  # fmt: skip
-    except (ValueError, TypeError, KeyError, AttributeError, OverflowError):
-        return None
-
-
-def load_results(run_dir: Path) -> list[EpisodeRecord]:
-    """Read ``episodes.jsonl``: one record per (agent, scenario, seed), in a fixed order.
-
-    Lines that do not parse (e.g. cut by a killed run) are skipped with a warning; when a key
-    appears more than once (a resumed run) the last complete line wins. Records are sorted by
-    agent and scenario in manifest order (unknown names after, sorted), then by seed.
-
-    Raises:
-        ValueError: ``run_dir`` has no ``episodes.jsonl`` or no valid record in it.
-    """
-    run_dir = Path(run_dir)
-    path = run_dir / EPISODES_FILE
-    if not path.is_file():
-        raise ValueError(f"{run_dir} is not a results directory: {EPISODES_FILE} not found")
-    by_key: dict[tuple[str, str, int], EpisodeRecord] = {}
-    bad = 0
-    for line in path.read_text(errors="replace").splitlines():
-        if not line.strip():
-            continue
-        rec = _parse(line)
-        if rec is None:
-            bad += 1
-        else:
-            by_key[(rec.agent, rec.scenario, rec.seed)] = rec
-    if bad:
-        warnings.warn(f"{path}: skipped {bad} malformed line(s)", stacklevel=2)
-    if not by_key:
-        raise ValueError(f"{path} holds no valid episode record")
-    agents, scenarios = read_manifest_order(run_dir)
-
-    def rank(names: list[str], name: str) -> tuple[int, str]:
-        return (names.index(name), "") if name in names else (len(names), name)
-
-    return sorted(
-        by_key.values(), key=lambda r: (rank(agents, r.agent), rank(scenarios, r.scenario), r.seed)
-    )
-
-
-def iqm(x: np.ndarray) -> float:
-    """Interquartile mean: the mean of the middle 50% (``scipy.stats.trim_mean(x, 0.25)``).
-
-    ``k = floor(n / 4)`` values are cut from each end of the sorted data, as trim_mean and
-    rliable do; when ``n`` is not a multiple of 4 slightly more than half is kept (n = 5: the
-    middle 3; n = 6, 7: the middle 4, 5) and n < 4 gives the plain mean.
-
-    Raises:
-        ValueError: ``x`` is empty.
-    """
-    a = np.sort(np.asarray(x, dtype=np.float64).ravel())
-    if a.size == 0:
-        raise ValueError("iqm of an empty array")
-    k = a.size // 4
-    return float(np.mean(a[k : a.size - k]))
-
-
-def bootstrap_ci(x: np.ndarray, rng: np.random.Generator, n_boot: int = 2000,
-                 level: float = 0.95, stat: Callable[..., Any] = np.mean,
-                 ) -> tuple[float, float]:  # fmt: skip
-    """Percentile-bootstrap confidence interval of ``stat(x)``.
-
-    Args:
-        x: Sample (1-D).
-        rng: Generator of the resamples.
-        n_boot: Bootstrap resamples.
-        level: Confidence level in (0, 1).
-        stat: Statistic; ``np.mean``/``np.median`` are vectorised, others called per resample.
-
-    Returns:
-        ``(low, high)``; ``(x[0], x[0])`` for a single value.
-    """
-    a = np.asarray(x, dtype=np.float64).ravel()
-    if a.size == 0:
-        raise ValueError("bootstrap_ci of an empty array")
-    if not 0.0 < level < 1.0 or n_boot < 1:
-        raise ValueError(f"need 0 < level < 1 and n_boot >= 1, got {level!r}, {n_boot!r}")
-    if a.size == 1:
-        return float(a[0]), float(a[0])
-    samples = a[rng.integers(0, a.size, size=(n_boot, a.size))]
-    if stat is np.mean or stat is np.median:
-        stats = np.asarray(stat(samples, axis=1), dtype=np.float64)
-    else:
-        stats = np.array([float(stat(s)) for s in samples])
-    alpha = 100.0 * (1.0 - level) / 2.0
-    low, high = np.percentile(stats, [alpha, 100.0 - alpha])
-    return float(low), float(high)
-
-
-def _cell_rng(seed: int, agent: str, scenario: str, metric: str) -> np.random.Generator:
-    parts = [zlib.crc32(s.encode()) for s in (agent, scenario, metric)]
-    return np.random.default_rng([seed, *parts])
 
 
 def _metric_order(records: Sequence[EpisodeRecord]) -> list[str]:
@@ -236,7 +92,7 @@ def aggregate(records: Sequence[EpisodeRecord], metrics: Sequence[str] | None = 
             x = x[np.isfinite(x)]
             if x.size == 0:
                 continue
-            lo, hi = bootstrap_ci(x, _cell_rng(seed, agent, scenario, m), n_boot=n_boot)
+            lo, hi = bootstrap_ci(x, cell_rng(seed, agent, scenario, m), n_boot=n_boot)
             std = float(np.std(x, ddof=1)) if x.size > 1 else 0.0
             out.append(Aggregate(agent, scenario, m, int(x.size), float(np.mean(x)), std,
                                  iqm(x), lo, hi))  # fmt: skip

@@ -36,13 +36,11 @@ import numpy as np
 from agents.base import AgentContext
 from annav_gym.metrics import EpisodeRecorder
 from benchmarks.agents import make_agent
+from benchmarks.results import EPISODES_FILE, MANIFEST_FILE
 from benchmarks.scenarios import Scenario
 
 if TYPE_CHECKING:
     from benchmarks.runner_vector import Group
-
-EPISODES_FILE = "episodes.jsonl"
-MANIFEST_FILE = "manifest.json"
 
 
 @dataclass(frozen=True)

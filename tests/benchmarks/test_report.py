@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from benchmarks import report as rp
+from benchmarks import results, stats
 
 AGENTS = ["paper", "imc_pid"]  # manifest order (not sorted)
 SCENARIOS = ["nominal-circle", "payload-step"]
@@ -66,46 +67,46 @@ def run_dir(tmp_path: Path) -> Path:
 
 
 @pytest.fixture
-def records(run_dir: Path) -> list[rp.EpisodeRecord]:
+def records(run_dir: Path) -> list[results.EpisodeRecord]:
     with pytest.warns(UserWarning, match="skipped 1 malformed"):
-        return rp.load_results(run_dir)
+        return results.load_results(run_dir)
 
 
 def test_iqm_known_values_and_trim_mean_semantics():
-    assert rp.iqm(np.arange(1, 9)) == 4.5  # middle 4 of 8
-    assert rp.iqm(np.array([100.0, 1, 2, 3, 10])) == 5.0  # n=5: floor(5/4)=1 cut per end
-    assert rp.iqm(np.array([1.0, 2, 3, 4, 50, 60])) == 14.75  # n=6: middle 4
-    assert rp.iqm(np.array([1.0, 2, 30])) == 11.0  # n<4: plain mean
-    assert rp.iqm(np.arange(10)) == 4.5  # scipy.stats.trim_mean(np.arange(10), 0.25)
+    assert stats.iqm(np.arange(1, 9)) == 4.5  # middle 4 of 8
+    assert stats.iqm(np.array([100.0, 1, 2, 3, 10])) == 5.0  # n=5: floor(5/4)=1 cut per end
+    assert stats.iqm(np.array([1.0, 2, 3, 4, 50, 60])) == 14.75  # n=6: middle 4
+    assert stats.iqm(np.array([1.0, 2, 30])) == 11.0  # n<4: plain mean
+    assert stats.iqm(np.arange(10)) == 4.5  # scipy.stats.trim_mean(np.arange(10), 0.25)
     rng = np.random.default_rng(3)
     for n in range(1, 23):
         x = rng.normal(size=n)
         k = n // 4
-        assert rp.iqm(x) == pytest.approx(np.sort(x)[k : n - k].mean())
+        assert stats.iqm(x) == pytest.approx(np.sort(x)[k : n - k].mean())
     with pytest.raises(ValueError):
-        rp.iqm(np.array([]))
+        stats.iqm(np.array([]))
 
 
 def test_bootstrap_ci_contains_mean_shrinks_and_is_reproducible():
     x = np.random.default_rng(0).normal(1.0, 0.5, size=200)
-    lo, hi = rp.bootstrap_ci(x[:20], np.random.default_rng(1))
+    lo, hi = stats.bootstrap_ci(x[:20], np.random.default_rng(1))
     assert lo < x[:20].mean() < hi
-    lo2, hi2 = rp.bootstrap_ci(x, np.random.default_rng(1))
+    lo2, hi2 = stats.bootstrap_ci(x, np.random.default_rng(1))
     assert lo2 < x.mean() < hi2
     assert hi2 - lo2 < 0.6 * (hi - lo)
-    assert rp.bootstrap_ci(x, np.random.default_rng(5)) == rp.bootstrap_ci(
+    assert stats.bootstrap_ci(x, np.random.default_rng(5)) == stats.bootstrap_ci(
         x, np.random.default_rng(5)
     )
-    assert rp.bootstrap_ci(x, np.random.default_rng(5)) != rp.bootstrap_ci(
+    assert stats.bootstrap_ci(x, np.random.default_rng(5)) != stats.bootstrap_ci(
         x, np.random.default_rng(6)
     )
-    assert rp.bootstrap_ci(np.array([0.3]), np.random.default_rng(0)) == (0.3, 0.3)
-    lo9, hi9 = rp.bootstrap_ci(x, np.random.default_rng(1), level=0.5)
+    assert stats.bootstrap_ci(np.array([0.3]), np.random.default_rng(0)) == (0.3, 0.3)
+    lo9, hi9 = stats.bootstrap_ci(x, np.random.default_rng(1), level=0.5)
     assert lo2 < lo9 < hi9 < hi2
-    lo_med, hi_med = rp.bootstrap_ci(x, np.random.default_rng(1), stat=rp.iqm, n_boot=200)
-    assert lo_med < rp.iqm(x) < hi_med
+    lo_med, hi_med = stats.bootstrap_ci(x, np.random.default_rng(1), stat=stats.iqm, n_boot=200)
+    assert lo_med < stats.iqm(x) < hi_med
     with pytest.raises(ValueError):
-        rp.bootstrap_ci(x, np.random.default_rng(0), level=1.5)
+        stats.bootstrap_ci(x, np.random.default_rng(0), level=1.5)
 
 
 def test_load_results_dedupes_skips_broken_line_and_orders(run_dir, records):
@@ -118,15 +119,15 @@ def test_load_results_dedupes_skips_broken_line_and_orders(run_dir, records):
     assert (first.wall_time_s, first.steps) == (0.2, 100)
     (run_dir / "manifest.json").unlink()  # no manifest: sorted names
     with pytest.warns(UserWarning):
-        assert rp.load_results(run_dir)[0].agent == "imc_pid"
+        assert results.load_results(run_dir)[0].agent == "imc_pid"
 
 
 def test_load_results_errors(tmp_path):
     with pytest.raises(ValueError, match="episodes.jsonl"):
-        rp.load_results(tmp_path)
+        results.load_results(tmp_path)
     (tmp_path / "episodes.jsonl").write_text('{"agent": "a", "scen\n\n[1, 2]\n')
     with pytest.raises(ValueError, match="no valid"), pytest.warns(UserWarning):
-        rp.load_results(tmp_path)
+        results.load_results(tmp_path)
 
 
 def test_aggregate_matches_hand_computed(records):
@@ -158,7 +159,7 @@ def test_aggregate_ci_independent_of_other_cells_and_seeded(records):
     other = rp.aggregate(records, ["rms_pos_err_m"], n_boot=300, seed=1)
     assert any(g != full[(g.agent, g.scenario, g.metric)] for g in other)
     x = np.random.default_rng(0).normal(size=10)  # same data, other names: other resamples
-    twins = [rp.EpisodeRecord(a, s, k, {"rms_pos_err_m": float(x[k])}, 0.0, 1)
+    twins = [results.EpisodeRecord(a, s, k, {"rms_pos_err_m": float(x[k])}, 0.0, 1)
              for a in ("a", "b") for s in ("s", "t") for k in range(10)]  # fmt: skip
     cis = {(g.ci_low, g.ci_high) for g in rp.aggregate(twins, n_boot=300)}
     assert len(cis) == 4
