@@ -33,6 +33,9 @@ SETTLING_BAND_M = 0.05
 RECOVERY_HOLD_S = 1.0
 """How long the error must stay inside its band to count as recovered/settled [s]."""
 
+FB_RECOVERY_BAND = 0.01
+"""Floor of the ``fb_recovery_time_s`` band: a feedback share of 1 % of the command [-]."""
+
 
 @dataclass(frozen=True)
 class MetricInfo:
@@ -87,6 +90,11 @@ METRIC_INFO: dict[str, MetricInfo] = {
         "s",
         "after the first scheduled parameter change: time until |p - p_r| stays within "
         "max(band, 1.5 x its RMS over the 2 s before) for 1 s (time left if never)",
+    ),
+    "fb_recovery_time_s": MetricInfo(
+        "s",
+        "the same rule on the feedback share |U_fb| / |u| with a floor of "
+        f"{FB_RECOVERY_BAND} (agents that report U_fb): how long the adaptation takes",
     ),
 }
 """Every metric the recorder can produce (units also in the names)."""
@@ -253,7 +261,14 @@ class EpisodeRecorder:
             out["fb_share"] = float(share.mean())
             out["fb_share_last_half"] = float(share[len(share) // 2 :].mean())
         if self.change_times_s:
-            out["recovery_time_s"] = recovery_time(pos, dt, min(self.change_times_s))
+            t_change = min(self.change_times_s)
+            out["recovery_time_s"] = recovery_time(pos, dt, t_change)
+            share = np.array(self.fb_share)
+            k0 = int(round(t_change / dt))
+            before = share[max(0, k0 - int(round(2.0 / dt))) : k0 + 1]
+            # left out if the change never came, or the agent has no feed-forward to adapt
+            if before.size and float(np.mean(before)) < 0.999:
+                out["fb_recovery_time_s"] = recovery_time(share, dt, t_change, FB_RECOVERY_BAND)
         bad = [k for k, v in out.items() if not math.isfinite(v)]
         if bad:
             raise FloatingPointError(f"non-finite metrics {bad}")

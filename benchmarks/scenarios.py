@@ -251,6 +251,18 @@ _V1 = [
         ("perturbed", "mid-episode"),
         Perturbations(changes=(ParameterChange(15.0, ParameterOffsets(payload_kg=9.0)),)),
     ),
+    Scenario(
+        "payload-jump-circle",
+        "circle, radius 1 m, with the payload doubling (+9 kg) at t = 15 s (constant speed: "
+        "the jump shows in the feedback share, see fb_recovery_time_s)",
+        ("perturbed", "mid-episode"),
+        trajectory="circle",
+        initial_offset=(0.0, 0.0, 0.0),
+        offset_jitter=JITTER,
+        perturbations=Perturbations(
+            changes=(ParameterChange(15.0, ParameterOffsets(payload_kg=9.0)),)
+        ),
+    ),
 ]
 for _scenario in _V1:
     register(_scenario)

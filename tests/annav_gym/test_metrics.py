@@ -13,6 +13,7 @@ import pytest
 
 import annav_gym  # noqa: F401
 from annav_gym.metrics import (
+    FB_RECOVERY_BAND,
     METRIC_INFO,
     RECOVERY_HOLD_S,
     SETTLING_BAND_M,
@@ -24,7 +25,8 @@ from annav_gym.metrics import (
 
 DT = 0.02
 V_MAX = 12.0
-OPTIONAL = {"fb_share", "fb_share_last_half", "rms_eta_c_err", "recovery_time_s"}
+OPTIONAL = {"fb_share", "fb_share_last_half", "rms_eta_c_err", "recovery_time_s",
+            "fb_recovery_time_s"}  # fmt: skip
 approx = pytest.approx
 
 
@@ -413,7 +415,7 @@ def test_keys_and_metric_info():
     m = run([make_info()] * 3)
     assert set(m) == set(METRIC_INFO) - OPTIONAL
     assert all(isinstance(v, float) for v in m.values())
-    agent = [{"eta_c": np.zeros(2), "u_fb": np.ones(2), "u": np.ones(2)}] * 2
+    agent = [{"eta_c": np.zeros(2), "u_fb": 0.5 * np.ones(2), "u": np.ones(2)}] * 2
     assert set(run([make_info()] * 3, change_times_s=(0.02,), agent=agent)) == set(METRIC_INFO)
     for name, info in METRIC_INFO.items():
         assert isinstance(info, MetricInfo) and info.unit and info.description, name
@@ -481,3 +483,25 @@ def test_end_to_end_smoke():
         assert 0 <= m3["recovery_time_s"] <= max(0.0, t - 1.0) + 1e-9
     finally:
         env.close()
+
+
+def test_feedback_share_recovery_after_a_change():
+    # 1001 rows, 1000 agent steps; change at 10 s -> k0 = 500. Share 0.004 before (band
+    # max(0.01, 1.5 * 0.004) = 0.01), 0.2 on steps 500..524 (0.5 s), 0.008 after: the
+    # first 1 s run inside starts at step 525 -> 25 dt = 0.5 s. The position never moves.
+    assert FB_RECOVERY_BAND == 0.01
+    share = np.full(1000, 0.004)
+    share[500:525] = 0.2
+    share[525:] = 0.008
+    agent = [{"u_fb": np.array([s_k, 0.0]), "u": np.array([1.0, 0.0])} for s_k in share]
+    m = from_errors(np.full(1001, 0.01), change_times_s=(10.0,), agent=agent)
+    assert m["recovery_time_s"] == 0.0
+    assert m["fb_recovery_time_s"] == approx(0.5)
+    # a PID-only agent (U_fb = u) has share 1 throughout: nothing adapts, no metric
+    pid = [{"u_fb": np.array([1.0, 2.0]), "u": np.array([1.0, 2.0])}] * 1000
+    m = from_errors(np.full(1001, 0.01), change_times_s=(10.0,), agent=pid)
+    assert "fb_recovery_time_s" not in m and m["fb_share"] == 1.0
+    # without a scheduled change, or with an episode that ended before it: no metric
+    assert "fb_recovery_time_s" not in from_errors(np.full(1001, 0.01), agent=agent)
+    short = from_errors(np.full(101, 0.01), change_times_s=(10.0,), agent=agent[:100])
+    assert "fb_recovery_time_s" not in short and short["recovery_time_s"] == 0.0
