@@ -8,11 +8,12 @@ import pytest
 
 from annav_gym.perturbations import Perturbations, Push
 from benchmarks import cli, runner, runner_vector, scenarios
+from benchmarks.agents import AGENTS as REGISTRY
 from benchmarks.runner import Task
 from benchmarks.runner_vector import Group
 from benchmarks.scenarios import Scenario
 
-AGENTS = ["paper", "pid", "ideal"]
+AGENTS = ["paper", "pid", "ideal"] + [a for a in ("ppo", "residual") if REGISTRY[a].default]
 SCENARIOS = ["nominal-figure-eight", "sensor-noise", "push", "payload-jump",
              "nominal-random-spline"]  # fmt: skip
 SEEDS = [0, 1, 2]
