@@ -197,8 +197,12 @@ def train(config: TrainConfig) -> dict[str, Any]:
         tb_dir: str | None = str(out / "tb")
     except ImportError:
         tb_dir = None
-    model = algo_cls(policy, venv, seed=config.seed, device="cpu", verbose=0,
-                     tensorboard_log=tb_dir, **hp)  # fmt: skip
+    try:
+        model = algo_cls(policy, venv, seed=config.seed, device="cpu", verbose=0,
+                         tensorboard_log=tb_dir, **hp)  # fmt: skip
+    except (TypeError, ValueError, AssertionError) as exc:  # SB3 checks with assert
+        venv.close()
+        raise ValueError(f"{config.algo} rejected the hyperparameters {hp}: {exc}") from exc
     model_path = out / f"{config.stem}.zip"
     norm_path = out / f"{config.stem}.norm.npz"
 

@@ -50,3 +50,13 @@ def test_train_rejects_a_misspelt_hyperparameter(capsys):
         cli.main(["train", "--algo", "ppo", "--steps", "64", "--hyperparams", "learnig_rate:0.1"])
     assert exc.value.code == 2
     assert "learnig_rate" in capsys.readouterr().err
+
+
+def test_train_reports_a_hyperparameter_of_the_wrong_type(capsys, tmp_path):
+    argv = ["train", "--algo", "ppo", "--steps", "64", "--out", str(tmp_path),
+            "--hyperparams", "n_steps:abc"]  # fmt: skip
+    with pytest.raises(SystemExit) as exc:
+        cli.main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "n_steps" in err and "abc" in err
