@@ -29,6 +29,7 @@ re-exported here, so import from ``annav_gym.trajectories``.
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 from annav_gym.trajectories.base import (
@@ -88,4 +89,9 @@ def make_trajectory(name: str, **kwargs: Any) -> Trajectory:
     """
     if name not in TRAJECTORIES:
         raise ValueError(f"unknown trajectory {name!r}; valid names: {', '.join(TRAJECTORIES)}")
-    return TRAJECTORIES[name](**kwargs)
+    family = TRAJECTORIES[name]
+    allowed = [p for p in inspect.signature(family).parameters if p != "self"]
+    unknown = sorted(set(kwargs) - set(allowed))
+    if unknown:
+        raise ValueError(f"{name} takes no parameter(s) {unknown}; its parameters: {allowed}")
+    return family(**kwargs)

@@ -259,6 +259,8 @@ def test_make_trajectory() -> None:
         make_trajectory("spiral")
     assert "spiral" in str(info.value)
     assert all(name in str(info.value) for name in TRAJECTORIES)
+    with pytest.raises(ValueError, match=r"radiuss.*'radius'"):  # a typo names the valid ones
+        make_trajectory("circle", radiuss=2.0)
 
 
 speeds = st.floats(0.01, 5.0)
