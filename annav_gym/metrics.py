@@ -267,7 +267,7 @@ class EpisodeRecorder:
             k0 = int(round(t_change / dt))
             before = share[max(0, k0 - int(round(2.0 / dt))) : k0 + 1]
             # left out if the change never came, or the agent has no feed-forward to adapt
-            if before.size and float(np.mean(before)) < 0.999:
+            if k0 < share.size and float(np.mean(before)) < 0.999:
                 out["fb_recovery_time_s"] = recovery_time(share, dt, t_change, FB_RECOVERY_BAND)
         bad = [k for k, v in out.items() if not math.isfinite(v)]
         if bad:

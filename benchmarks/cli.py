@@ -63,7 +63,8 @@ def parse_hyperparams(items: Sequence[str]) -> dict[str, Any]:
 
 
 def _names(values: list[str] | None) -> list[str]:
-    return [n for v in values or [] for n in v.split(",") if n]
+    """Names from ``a b`` or ``a,b`` forms, each once, in order."""
+    return list(dict.fromkeys(n for v in values or [] for n in v.split(",") if n))
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -269,7 +270,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_train)
 
     p = sub.add_parser("perf", help="measure env/agent steps per second against peers")
-    p.add_argument("suites", nargs="*", default=["all"], help="env, agent, neural or all")
+    p.add_argument(
+        "suites",
+        nargs="*",
+        default=["all"],
+        help="env, agent, agent-batched, neural, vector, ppo or all",
+    )
     p.set_defaults(func=_perf)
     return parser
 

@@ -46,6 +46,9 @@ CASES = {
 }
 """The paper's fig-6 cases: initial offset ``q0 = [dx m, dy m, dtheta rad]`` and gains ``K``."""
 
+MIN_SECONDS = 10.0
+"""Shortest episode :func:`reproduce_paper` accepts [s]."""
+
 TRAJECTORY = "figure_eight"
 TRAJECTORY_KWARGS: dict[str, Any] = {"size": 1.5, "speed": 0.4}
 
@@ -133,8 +136,8 @@ def run_episode(
     """
     if agent not in AGENTS:
         raise ValueError(f"agent must be one of {sorted(AGENTS)}, got {agent!r}")
-    if not seconds > 0:
-        raise ValueError(f"seconds must be > 0, got {seconds!r}")
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise ValueError(f"seconds must be finite and > 0, got {seconds!r}")
     env = TrackingEnv(
         trajectory=trajectory, trajectory_kwargs=trajectory_kwargs, perturbations=perturbations
     )  # unwrapped: the loop below, not a TimeLimit, sets the episode length
@@ -251,8 +254,8 @@ def _report(n: dict[str, float], runs: dict[str, PaperRun], seconds: float) -> s
         f"- Trajectory: `{TRAJECTORY}` for every figure (Gerono lemniscate, half-width "
         f"{TRAJECTORY_KWARGS['size']} m, mean speed {TRAJECTORY_KWARGS['speed']} m/s, so v_r in "
         f"[{vr.min():.3f}, {vr.max():.3f}] m/s and w_r in [{wr.min():.2f}, {wr.max():.2f}] "
-        "rad/s). Its speeds vary, so the velocity loops have work to do, and both fig-6 starts "
-        "converge on it (on a 1 m circle case a needs about 11 s to get within 5 cm).",
+        "rad/s). Its speeds vary, so the velocity loops have work to do (at 30 s both fig-6 "
+        "starts converge on it; on a 1 m circle case a needs about 11 s to get within 5 cm).",
         f"- Control period {ff.control_dt * 1e3:g} ms; episodes of {seconds:g} s.",
         f"- Figs 2-5 use the fig-6a start and gains ({case_label(ff, False)}); fig 2 PID "
         "only (`KanayamaPIDAgent`), figs 3-4 PID + neural feed-forward "
@@ -282,10 +285,12 @@ def _report(n: dict[str, float], runs: dict[str, PaperRun], seconds: float) -> s
             f"{n[f'fig6{c}_time_below_5cm_s']:.2f} s; fig 7: max ||eta_c - eta|| after 2 s "
             f"{n[f'max_eta_c_err_after_2s_{c}']:.4f}."
         )
+    lag = n["fig6a_final_pos_err_pid_m"] > n["fig6a_final_pos_err_m"]
     lines.append(
         "- The PID-only agent from the case-a start ends "
         f"{n['fig6a_final_pos_err_pid_m']:.4f} m off the reference (feed-forward: "
-        f"{n['fig6a_final_pos_err_m']:.4f} m): the velocity lag shows in the path."
+        f"{n['fig6a_final_pos_err_m']:.4f} m)"
+        + (": the velocity lag shows in the path." if lag else ".")
     )
     for c in "ab":
         lines.append(
@@ -340,6 +345,11 @@ def reproduce_paper(out_dir: Path, seconds: float = 30.0) -> dict[str, float]:
         ``max_eta_c_err_after_2s_{a,b}``, Lyapunov statistics, and the claims as 0/1 floats
         ``claim_ff_beats_pid``, ``claim_error_norm_bounded`` and ``claim_converges_both``.
     """
+    if not (math.isfinite(seconds) and seconds >= MIN_SECONDS):
+        raise ValueError(
+            f"seconds must be finite and >= {MIN_SECONDS:g} (the figures compare the first and "
+            f"last {MIN_SECONDS / 2:g} s, and the error after 2 s), got {seconds!r}"
+        )
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 

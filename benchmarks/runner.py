@@ -242,6 +242,11 @@ def run_benchmark(
     """
     from benchmarks.agents import AGENTS
 
+    agents = list(dict.fromkeys(agents))  # a repeated name runs once
+    scenarios = list({s.name: s for s in scenarios}.values())
+    seeds = list(dict.fromkeys(int(k) for k in seeds))
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers must be >= 1 (or None for all cores), got {workers!r}")
     unknown = [a for a in agents if a not in AGENTS]
     if unknown:
         raise ValueError(f"unknown agent(s) {unknown}; valid: {', '.join(AGENTS)}")

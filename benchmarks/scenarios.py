@@ -128,23 +128,34 @@ def get(name: str) -> Scenario:
 
 
 def all_scenarios(suite: str | None = "v1") -> list[Scenario]:
-    """Registered scenarios (of one suite, or all with ``None``), in registration order."""
-    return [s for s in _REGISTRY.values() if suite is None or s.suite == suite]
+    """Registered scenarios (of one suite, or all with ``None``), in registration order.
+
+    Raises:
+        ValueError: No scenario belongs to ``suite`` (the message lists the suites).
+    """
+    if suite is None:
+        return list(_REGISTRY.values())
+    chosen = [s for s in _REGISTRY.values() if s.suite == suite]
+    if not chosen:
+        suites = sorted({s.suite for s in _REGISTRY.values()})
+        raise ValueError(f"unknown suite {suite!r}; valid: {', '.join(suites)}")
+    return chosen
 
 
 def select(
     names: Iterable[str] = (), tags: Iterable[str] = (), suite: str = "v1"
 ) -> list[Scenario]:
     """Scenarios by name and/or tag (any tag matches); all of ``suite`` if both are empty."""
-    names, tags = list(names), set(tags)
+    names, tags = list(dict.fromkeys(names)), set(tags)  # repeated names count once
+    suite_scenarios = all_scenarios(suite)  # validates the suite
     chosen = [get(n) for n in names]
     if tags:
         known = {t for s in all_scenarios(None) for t in s.tags}
         unknown = tags - known
         if unknown:
             raise ValueError(f"unknown tag(s) {sorted(unknown)}; valid: {sorted(known)}")
-        chosen += [s for s in all_scenarios(suite) if tags & set(s.tags) and s not in chosen]
-    return chosen if (names or tags) else all_scenarios(suite)
+        chosen += [s for s in suite_scenarios if tags & set(s.tags) and s not in chosen]
+    return chosen if (names or tags) else suite_scenarios
 
 
 # ----------------------------------------------------------------------------- suite v1

@@ -109,6 +109,13 @@ class SB3Agent:
                     normalizer = ObsNormalizer.load(norm_path)
         self.ctx, self.model, self.normalizer = context, model, normalizer
         self.obs_dim = len(context.obs_index)
+        expected = getattr(getattr(model, "observation_space", None), "shape", None)
+        if expected is not None and tuple(expected) != (self.obs_dim,):
+            raise ValueError(
+                f"the policy expects observations of shape {tuple(expected)}, the env gives "
+                f"({self.obs_dim},): build the env with the observation layout it was trained "
+                "on (default TaskConfig)"
+            )
         _single_thread_inference()
 
     def policy_input(self, obs: np.ndarray) -> np.ndarray:

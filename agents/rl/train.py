@@ -291,13 +291,16 @@ def _write_curve(stem: Path, curve: list[dict[str, float]]) -> None:
 
 
 def load_agent(stem: Path, context: AgentContext, base_config: Any = None) -> Any:
-    """The agent saved under ``<stem>.zip``.
+    """The agent saved under ``<stem>.zip`` (``stem`` may also be the ``.zip`` path).
 
     A stem ending in ``_residual`` loads a :class:`ResidualAgent` whose paper agent uses
     ``base_config`` (default: the paper agent's defaults, as in training).
     """
     from agents.rl.residual import ResidualAgent
 
+    stem = Path(stem)
+    if stem.suffix == ".zip":  # the model file itself is fine too
+        stem = stem.with_suffix("")
     zip_path = Path(f"{stem}.zip")
     if Path(stem).name.endswith("_residual"):
         return ResidualAgent.from_files(context, zip_path, base_config=base_config)

@@ -157,3 +157,17 @@ def test_train_config_rejects_bad_values():
         TrainConfig(eval_every=0)
     with pytest.raises(ValueError, match="residual_scale"):
         TrainConfig(residual=True, residual_scale=1.5)
+
+
+def test_policy_refuses_an_env_with_another_observation_layout(tmp_path):
+    from annav_gym.envs.task import TaskConfig
+
+    config, _ = tiny_train(tmp_path, "ppo")
+    env = gym.make("annav/Tracking-v0", task=TaskConfig(preview_points=3))
+    with pytest.raises(ValueError, match=r"expects observations of shape \(23,\)"):
+        load_agent(tmp_path / config.stem, AgentContext.from_env(env))
+    # the .zip path works as well as the stem
+    agent = load_agent(
+        tmp_path / f"{config.stem}.zip", AgentContext.from_env(gym.make("annav/Tracking-v0"))
+    )
+    assert isinstance(agent, SB3Agent)

@@ -505,3 +505,6 @@ def test_feedback_share_recovery_after_a_change():
     assert "fb_recovery_time_s" not in from_errors(np.full(1001, 0.01), agent=agent)
     short = from_errors(np.full(101, 0.01), change_times_s=(10.0,), agent=agent[:100])
     assert "fb_recovery_time_s" not in short and short["recovery_time_s"] == 0.0
+    # ... also when it ended less than the 2 s pre-window before the change (step 450)
+    lost = from_errors(np.full(451, 0.01), change_times_s=(10.0,), agent=agent[:450])
+    assert "fb_recovery_time_s" not in lost

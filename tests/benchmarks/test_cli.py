@@ -60,3 +60,28 @@ def test_train_reports_a_hyperparameter_of_the_wrong_type(capsys, tmp_path):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "n_steps" in err and "abc" in err
+
+
+def test_repeated_names_count_once_and_unknown_suites_are_refused(capsys, tmp_path):
+    from benchmarks import runner, scenarios
+
+    assert [s.name for s in scenarios.select(["nominal-line", "nominal-line"])] == ["nominal-line"]
+    assert cli._names(["paper,pid", "paper"]) == ["paper", "pid"]
+    with pytest.raises(ValueError, match="unknown suite 'v9'; valid: v1"):
+        scenarios.select([], ["nominal"], suite="v9")
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["list", "--suite", "v9"])
+    assert exc.value.code == 2 and "v9" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="workers"):
+        runner.run_benchmark(["pid"], scenarios.select(["nominal-line"]), [0], tmp_path, workers=0)
+    ran = runner.run_benchmark(["pid", "pid"], scenarios.select(["nominal-line"]) * 2, [0, 0],
+                               tmp_path / "dup", workers=1, steps=20, progress=False)  # fmt: skip
+    assert ran == 1
+
+
+def test_reproduce_paper_refuses_too_short_runs(tmp_path):
+    from benchmarks.paper_figures import reproduce_paper
+
+    for seconds in (5.0, float("inf")):
+        with pytest.raises(ValueError, match="seconds must be finite and >= 10"):
+            reproduce_paper(tmp_path, seconds=seconds)
