@@ -94,7 +94,11 @@ class AgentContext:
 
 
 def as_batch(observation: np.ndarray, obs_dim: int) -> tuple[np.ndarray, bool]:
-    """``(n_envs, obs_dim)`` float64 view of the observation and whether it was single."""
+    """``(n_envs, obs_dim)`` float64 view of the observation and whether it was single.
+
+    ``ValueError`` for a wrong shape or a non-finite value (which would travel on into
+    the agent's state).
+    """
     obs = np.asarray(observation, dtype=np.float64)
     single = obs.ndim == 1
     if single:
@@ -104,4 +108,7 @@ def as_batch(observation: np.ndarray, obs_dim: int) -> tuple[np.ndarray, bool]:
             f"observation must have shape ({obs_dim},) or (n_envs, {obs_dim}), "
             f"got {np.shape(observation)}"
         )
+    if not np.isfinite(obs).all():
+        bad = sorted({int(j) for j in np.argwhere(~np.isfinite(obs))[:, 1]})
+        raise ValueError(f"observation must be finite; columns {bad} are not")
     return obs, single

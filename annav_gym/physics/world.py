@@ -92,6 +92,8 @@ class DiffDriveWorld:
         self.physics_dt = float(physics_dt)
         self.n = len(robots)
         self.params: list[RobotParams] = list(robots)
+        if isinstance(walls, (str, bytes)) or not all(isinstance(w, Wall) for w in walls):
+            raise ValueError(f"walls must be a sequence of Wall, got {walls!r}")
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
         self.space.damping = 1.0

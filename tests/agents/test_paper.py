@@ -55,6 +55,10 @@ def test_agents_follow_the_protocol_single_and_batched(agent_cls):
     assert np.all(np.abs(batch) <= 12.0)
     with pytest.raises(ValueError, match="shape"):
         agent.predict(obs[:5])
+    bad = obs.copy()
+    bad[7] = np.nan
+    with pytest.raises(ValueError, match=r"finite; columns \[7\]"):
+        agent.predict(bad)
 
 
 def test_agent_context_needs_an_annav_env():

@@ -228,6 +228,8 @@ def test_constructor_validation():
         gym.make("annav/Tracking-v0", trajectory="spiral")
     with pytest.raises(ValueError, match="initial_offset"):
         gym.make("annav/Tracking-v0", initial_offset=(0.0, 1.0))
+    with pytest.raises(ValueError, match="sequence of Wall"):
+        gym.make("annav/Tracking-v0", walls="bogus")
     env = gym.make("annav/Tracking-v0")
     with pytest.raises(ValueError, match="unknown reset options"):
         env.reset(options={"offset": [0, 0, 0]})
