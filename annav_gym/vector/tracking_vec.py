@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -98,6 +99,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.obs_index = dict(self.core.task.index)
         self.render_mode = None
+        self._needs_reset = True  # until every robot was reset once
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._no_clip = np.zeros(self.num_envs, dtype=np.int64)
@@ -138,7 +140,10 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             raise ValueError(
                 f"options['reset_mask'] must be a ({n},) bool array with a True, got {mask!r}"
             )
+        if self._needs_reset and not mask.all():
+            raise ValueError("the first reset must reset every robot (no reset_mask)")
         rows = np.flatnonzero(mask)
+        self._needs_reset = False
         for i in rows:
             self._reset_robot(int(i), seeds[i], options)
         self._autoreset[rows] = False
@@ -149,6 +154,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Apply (N, 2) voltages [V] for one control period."""
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step()")
         u, n_clipped, clipped = validate_actions(actions, self.num_envs, self.v_max)
         self.core.step(u, n_clipped, clipped)
         restart = (

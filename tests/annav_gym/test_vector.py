@@ -171,3 +171,15 @@ def test_sb3_adapter_scales_actions_as_rescale_action_does():
         obs, _ = env.reset(seed=11 + i)
         single = [obs] + [env.step(a[i])[0] for a in actions]
         np.testing.assert_allclose(np.array(rows)[:, i], np.array(single), rtol=0, atol=1e-6)
+
+
+def test_step_before_reset_is_refused():
+    from gymnasium.error import ResetNeeded
+
+    venv = TrackingVectorEnv(num_envs=2)
+    with pytest.raises(ResetNeeded):
+        venv.step(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="first reset"):
+        venv.reset(options={"reset_mask": np.array([True, False])})
+    venv.reset(seed=0)
+    venv.step(np.zeros((2, 2)))
