@@ -171,6 +171,8 @@ class EpisodeRecorder:
     ) -> None:
         if not (math.isfinite(control_dt) and control_dt > 0):
             raise ValueError(f"control_dt must be > 0 s, got {control_dt!r}")
+        if not (math.isfinite(v_max) and v_max > 0):
+            raise ValueError(f"v_max must be > 0 V, got {v_max!r}")
         self.dt, self.v_max, self.change_times_s = control_dt, v_max, change_times_s
         self.rows: dict[str, list[np.ndarray]] = {k: [] for k in self._KEYS}
         self.energy: list[float] = []

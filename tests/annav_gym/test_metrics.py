@@ -400,6 +400,12 @@ def test_invalid_dt(dt):
         EpisodeRecorder(dt, V_MAX)
 
 
+@pytest.mark.parametrize("v_max", [0.0, -12.0, math.nan, math.inf])
+def test_invalid_v_max(v_max):
+    with pytest.raises(ValueError, match="v_max"):
+        EpisodeRecorder(DT, v_max)
+
+
 def test_metrics_needs_a_step():
     rec = EpisodeRecorder(DT, V_MAX)
     with pytest.raises(ValueError):
