@@ -206,6 +206,11 @@ class KanayamaIdealAgent:
             self._allocate(obs.shape[0])
         if episode_start is not None:
             mask = np.asarray(episode_start, dtype=bool).reshape(-1)
+            if mask.shape != (obs.shape[0],):
+                raise ValueError(
+                    f"episode_start must have one entry per observation ({obs.shape[0]}), "
+                    f"got shape {np.shape(episode_start)}"
+                )
             if mask.any():
                 self._episode_start(mask)
         eta_c = self.outer(obs)

@@ -59,6 +59,8 @@ def test_agents_follow_the_protocol_single_and_batched(agent_cls):
     bad[7] = np.nan
     with pytest.raises(ValueError, match=r"finite; columns \[7\]"):
         agent.predict(bad)
+    with pytest.raises(ValueError, match="episode_start"):
+        agent.predict(np.stack([obs] * 3), episode_start=np.array([True, False]))
 
 
 def test_agent_context_needs_an_annav_env():
