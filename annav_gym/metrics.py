@@ -33,6 +33,9 @@ SETTLING_BAND_M = 0.05
 RECOVERY_HOLD_S = 1.0
 """How long the error must stay inside its band to count as recovered/settled [s]."""
 
+RECOVERY_PRE_S = 2.0
+"""Window before a parameter change that sets the recovery band [s]."""
+
 FB_RECOVERY_BAND = 0.01
 """Floor of the ``fb_recovery_time_s`` band: a feedback share of 1 % of the command [-]."""
 
@@ -142,7 +145,7 @@ def recovery_time(
     k0 = int(round(t_change / dt))
     if k0 >= len(err):
         return 0.0
-    pre = err[max(0, k0 - int(round(2.0 / dt))) : k0]
+    pre = err[max(0, k0 - int(round(RECOVERY_PRE_S / dt))) : k0]
     limit = max(band, 1.5 * _rms(pre)) if pre.size else band
     hold = max(1, int(round(hold_s / dt)))
     inside = err[k0:] <= limit
@@ -258,16 +261,15 @@ class EpisodeRecorder:
             out["rms_eta_c_err"] = _rms(
                 np.linalg.norm(eta_c - a["eta"][1 : len(eta_c) + 1], axis=1)
             )
-        if self.fb_share:
-            share = np.array(self.fb_share)
+        share = np.array(self.fb_share)
+        if share.size:
             out["fb_share"] = float(share.mean())
             out["fb_share_last_half"] = float(share[len(share) // 2 :].mean())
         if self.change_times_s:
             t_change = min(self.change_times_s)
             out["recovery_time_s"] = recovery_time(pos, dt, t_change)
-            share = np.array(self.fb_share)
             k0 = int(round(t_change / dt))
-            before = share[max(0, k0 - int(round(2.0 / dt))) : k0 + 1]
+            before = share[max(0, k0 - int(round(RECOVERY_PRE_S / dt))) : k0 + 1]
             # left out if the change never came, or the agent has no feed-forward to adapt
             if k0 < share.size and float(np.mean(before)) < 0.999:
                 out["fb_recovery_time_s"] = recovery_time(share, dt, t_change, FB_RECOVERY_BAND)

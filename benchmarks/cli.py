@@ -151,17 +151,18 @@ def _reproduce(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     from agents.rl.train import TrainConfig, train
 
+    optional = {"residual_scale": args.residual_scale, "torch_threads": args.torch_threads}
+    given = {k: v for k, v in optional.items() if v is not None}
     config = TrainConfig(
         algo=args.algo,
         steps=args.steps,
         seed=args.seed,
         residual=args.residual,
-        residual_scale=args.residual_scale,
         out_dir=Path(args.out),
         eval_every=args.eval_every,
         progress=not args.no_progress,
-        torch_threads=args.torch_threads,
         hyperparams=parse_hyperparams(args.hyperparams),
+        **given,  # the others keep TrainConfig's defaults
     )
     summary = train(config)
     best = summary["best"]
@@ -246,8 +247,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--residual-scale",
         type=float,
-        default=1.0,
-        help="residual authority as a fraction of V_max (default 1)",
+        default=None,
+        help="residual authority as a fraction of V_max (default: TrainConfig's, full authority)",
     )
     p.add_argument("--out", default="results/train", help="output directory")
     p.add_argument(
@@ -264,7 +265,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="override YAML entries, rl-zoo3 style (e.g. learning_rate:1e-4)",
     )
     p.add_argument(
-        "--torch-threads", type=int, default=2, help="torch threads while learning (default 2)"
+        "--torch-threads",
+        type=int,
+        default=None,
+        help="torch threads while learning (default: TrainConfig's, 2)",
     )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_train)

@@ -174,8 +174,9 @@ def run_group(group: Group, run_dir: Path | None = None) -> list[dict[str, Any]]
     for _ in range(group.steps):
         action, trace = control.act(obs, start, active)
         rows = np.flatnonzero(active).tolist()
-        for i, t in zip(rows, trace, strict=True) if control.tracing else ():
-            recs[i].add_agent(eta_c=t["eta_c"], u_fb=t.get("u_fb"), u=t["u"])
+        if control.tracing:  # agents without a trace (the RL policies) report nothing
+            for i, t in zip(rows, trace, strict=True):
+                recs[i].add_agent(eta_c=t["eta_c"], u_fb=t.get("u_fb"), u=t["u"])
         obs, _, terminated, truncated, info = env.step(action)
         for i in rows:
             recs[i].add(_row(info, i), terminated=bool(terminated[i]))

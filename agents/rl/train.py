@@ -23,6 +23,7 @@ import numpy as np
 
 from agents.base import AgentContext
 from agents.rl.policy import ALGOS, ObsNormalizer, SB3Agent
+from agents.rl.residual import DEFAULT_SCALE
 
 HYPERPARAMS = Path(__file__).parent / "hyperparams"
 ENV_ID = "annav/TrackingRandom-v0"
@@ -59,7 +60,7 @@ class TrainConfig:
     steps: int | None = None
     seed: int = 0
     residual: bool = False
-    residual_scale: float = 1.0
+    residual_scale: float = DEFAULT_SCALE
     out_dir: Path = Path("results/train")
     name: str | None = None
     eval_every: int = 200_000
@@ -263,7 +264,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
                "hyperparams": {k: repr(v) for k, v in hp.items()}, "n_envs": n_envs,
                "steps": int(model.num_timesteps), "wall_time_s": time.perf_counter() - t0,
                "best": best, "model": str(model_path)}  # fmt: skip
-    _write_curve(out / f"{config.stem}_curve", curve)
+    _plot_curve(out / f"{config.stem}_curve.png", curve)  # the CSV is written per validation
     (out / f"{config.stem}.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary
 
@@ -275,8 +276,7 @@ def _write_curve_csv(path: Path, curve: list[dict[str, float]]) -> None:
         writer.writerows(curve)
 
 
-def _write_curve(stem: Path, curve: list[dict[str, float]]) -> None:
-    _write_curve_csv(stem.with_suffix(".csv"), curve)
+def _plot_curve(path: Path, curve: list[dict[str, float]]) -> None:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6, 3.5))
@@ -287,7 +287,7 @@ def _write_curve(stem: Path, curve: list[dict[str, float]]) -> None:
     ax.set_yscale("log")
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(stem.with_suffix(".png"), dpi=120)
+    fig.savefig(path, dpi=120)
 
 
 def load_agent(stem: Path, context: AgentContext, base_config: Any = None) -> Any:
