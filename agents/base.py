@@ -5,16 +5,25 @@ signature of SB3's ``PolicyPredictor``, so SB3 tools such as
 ``stable_baselines3.common.evaluation.evaluate_policy`` accept our agents as they are, and
 SB3 models can stand in for ours.
 
+:class:`BaseAgent` writes ``predict`` once, as SB3's ``BasePolicy.predict`` does: it
+checks and batches the observation, (re)allocates per-robot state when the number of
+robots changes, validates ``episode_start`` and resets the robots that start an episode,
+and squeezes a single observation's action back to ``(2,)``. A subclass implements only
+its action, :meth:`BaseAgent._act`, on an ``(n, obs_dim)`` batch.
+
 Agents read only the observation; what they need to know about the robot comes from
 :class:`AgentContext`, built from the environment's public metadata (observation layout,
 control period, voltage limit and the *nominal* robot the encoders assume), never from
-hard-coded indices or the simulator's true state.
+hard-coded indices or the simulator's true state. Agents that expose their internals
+(velocity command, feedback and feed-forward voltages, Lyapunov value) declare
+``traced = True`` and leave the last step's :class:`AgentTrace` in ``last_trace``.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -50,6 +59,29 @@ class Agent(Protocol):
     def reset(self) -> None:
         """Forget all per-episode state (all environments)."""
         ...
+
+
+@dataclass(frozen=True, eq=False)
+class AgentTrace:
+    """One control step's internals of a batch of ``n`` robots (SI units).
+
+    Attributes:
+        u: (n, 2) wheel voltages sent ``[U_l, U_r]`` [V].
+        eta_c: (n, 2) velocity command ``[v_c m/s, w_c rad/s]`` of an outer level.
+        deta_c: (n, 2) its causal time derivative [m/s^2, rad/s^2].
+        u_fb: (n, 2) feedback part of ``u`` [V].
+        u_ff: (n, 2) feed-forward part of ``u`` [V].
+        saturated: (n,) bool, a wheel voltage hit the limit.
+        lyapunov: (n,) value of the outer law's Lyapunov function [m^2].
+    """
+
+    u: np.ndarray
+    eta_c: np.ndarray | None = None
+    deta_c: np.ndarray | None = None
+    u_fb: np.ndarray | None = None
+    u_ff: np.ndarray | None = None
+    saturated: np.ndarray | None = None
+    lyapunov: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -112,3 +144,81 @@ def as_batch(observation: np.ndarray, obs_dim: int) -> tuple[np.ndarray, bool]:
         bad = sorted({int(j) for j in np.argwhere(~np.isfinite(obs))[:, 1]})
         raise ValueError(f"observation must be finite; columns {bad} are not")
     return obs, single
+
+
+def episode_mask(episode_start: Any, n: int) -> np.ndarray | None:
+    """``episode_start`` as an ``(n,)`` bool mask (``None`` stays ``None``).
+
+    Raises:
+        ValueError: It does not have one entry per observation.
+    """
+    if episode_start is None:
+        return None
+    mask = np.asarray(episode_start, dtype=bool).reshape(-1)
+    if mask.shape != (n,):
+        raise ValueError(
+            f"episode_start must have one entry per observation ({n}), "
+            f"got shape {np.shape(episode_start)}"
+        )
+    return mask
+
+
+class BaseAgent(ABC):
+    """An :class:`Agent` whose ``predict`` is written here once; subclasses write ``_act``.
+
+    Args:
+        context: Env metadata (:meth:`AgentContext.from_env`).
+        record_trace: Keep the last step's :class:`AgentTrace` in :attr:`last_trace`
+            (agents with ``traced = True``).
+
+    Attributes:
+        traced: Whether the agent produces an :class:`AgentTrace` (class constant).
+        n_envs: Number of robots the per-robot state is allocated for (0 before the
+            first ``predict``).
+    """
+
+    traced: ClassVar[bool] = False
+
+    def __init__(self, context: AgentContext, record_trace: bool = False) -> None:
+        self.ctx = context
+        self.obs_dim = len(context.obs_index)
+        self.record_trace = record_trace
+        self.last_trace: AgentTrace | None = None
+        self.n_envs = 0
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """SB3-style predict (see :class:`Agent`)."""
+        obs, single = as_batch(observation, self.obs_dim)
+        n = obs.shape[0]
+        mask = episode_mask(episode_start, n)
+        if n != self.n_envs:
+            self.n_envs = n
+            self._allocate(n)
+        if mask is not None and mask.any():
+            self._episode_start(mask)
+        u = self._act(obs, deterministic)
+        return (u[0] if single else u), None
+
+    def reset(self) -> None:
+        """Forget all per-episode state (of every robot)."""
+        if self.n_envs:
+            self._episode_start(np.ones(self.n_envs, dtype=bool))
+        self.last_trace = None
+
+    def _allocate(self, n: int) -> None:
+        """(Re)create the per-robot state for ``n`` robots (nothing by default)."""
+        return None
+
+    def _episode_start(self, mask: np.ndarray) -> None:
+        """Reset the per-episode state of the robots in ``mask`` (nothing by default)."""
+        return None
+
+    @abstractmethod
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        """``(n, 2)`` wheel voltages [V] for a checked ``(n, obs_dim)`` float64 batch."""

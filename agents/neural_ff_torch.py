@@ -4,7 +4,7 @@ Same interface as :class:`agents.neural_ff.NeuralFeedforward` (numpy in, numpy o
 float64 CPU tensors, batched matrix products (``bmm``) and in-place outer-product steps
 (``addcmul_``). No autograd: the gradient is the manual one of feedback-error learning (Kawato
 et al., 1987, Biol. Cybern. 57). It exists for the numpy-vs-torch speed comparison
-(``benchmarks/perf_neural.py``) and as an option; the numpy version is the per-step default.
+(``benchmarks/perf/neural.py``) and as an option; the numpy version is the per-step default.
 Here the weights are packed robot-first, ``(N, P)``, the natural layout for ``bmm``.
 """
 

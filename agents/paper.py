@@ -1,4 +1,4 @@
-"""The paper's two-level controller and its ablations, as :class:`~agents.base.Agent` s.
+"""The paper's two-level controller, with its ablations as configurations of it.
 
 Dragoicea, Dumitrache & Constantin, figure 1, top to bottom, once per control step:
 
@@ -12,21 +12,25 @@ Dragoicea, Dumitrache & Constantin, figure 1, top to bottom, once per control st
    ``eta_c`` and its causal derivative (optionally the measured ``eta``), its error signal
    ``U_fb``; learning pauses while a wheel saturates.
 
-:class:`KanayamaPIDNeuralAgent` is the paper; :class:`KanayamaPIDAgent` drops the network;
-:class:`KanayamaIdealAgent` drops the whole velocity loop and inverts the nominal motor
-model statically (the "perfect velocity tracking" assumption the paper avoids), a
-kinematic reference run. All are batched over ``n_envs`` robots and keep per-robot state.
+One class, :class:`TwoLevelController`, does both; :class:`PaperAgentConfig` chooses the
+parts: ``velocity_loop`` in {``"pid"``, ``"open"``} and ``feedforward`` in {``"neural"``,
+``"model"``, ``"none"``}, where ``"model"`` is the static inverse of the nominal motor
+model. The paper is ``pid`` + ``neural`` (:func:`KanayamaPIDNeuralAgent`); its ablations
+are ``pid`` + ``none`` (:func:`KanayamaPIDAgent`, no network) and ``open`` + ``model``
+(:func:`KanayamaIdealAgent`: no velocity feedback, the "perfect velocity tracking"
+assumption the paper avoids, a kinematic reference run). All are batched over ``n_envs``
+robots and keep per-robot state.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from dataclasses import dataclass, field, replace
+from typing import ClassVar, Literal
 
 import numpy as np
 
-from agents.base import AgentContext, as_batch
+from agents.base import AgentContext, AgentTrace, BaseAgent
 from agents.kanayama import (
     KanayamaGains,
     PaperGains,
@@ -39,10 +43,13 @@ from agents.kanayama import (
 from agents.neural_ff import NeuralFeedforward, NeuralFFConfig
 from agents.pid import PIDGains, VelocityPID
 
+VELOCITY_LOOPS = ("pid", "open")
+FEEDFORWARDS = ("neural", "model", "none")
+
 
 @dataclass(frozen=True)
 class NeuralSettings:
-    """The feed-forward network of :class:`KanayamaPIDNeuralAgent`.
+    """The feed-forward network of the paper agent.
 
     Attributes:
         hidden: Hidden tanh units.
@@ -70,22 +77,27 @@ class NeuralSettings:
 
 @dataclass(frozen=True)
 class PaperAgentConfig:
-    """Settings shared by the paper agent and its ablations.
+    """Which two-level controller, and its settings.
 
     Attributes:
         law: ``"paper"`` (eq. 6) or ``"kanayama"`` (Kanayama et al. 1990).
         paper_gains: ``K = [k1, k2, k3]`` of eq. 6.
         kanayama_gains: ``[Kx, Ky, Kth]`` of the original law.
+        velocity_loop: ``"pid"`` (feedback on ``eta_c - eta``) or ``"open"`` (none).
+        feedforward: ``"neural"`` (online inverse dynamics), ``"model"`` (static inverse
+            of the nominal motor model) or ``"none"``.
         speed_margin: Fraction of the nominal top speed the outer law may command.
         pid_closed_loop_scale: ``lambda / tau`` of the IMC-PID design.
         accel_filter_s: Time constant of the low-pass on the causal derivative of
             ``eta_c`` [s].
-        neural: Network settings (only the neural agent uses them).
+        neural: Network settings (used with ``feedforward="neural"``).
     """
 
     law: Literal["paper", "kanayama"] = "paper"
     paper_gains: PaperGains = field(default_factory=PaperGains)
     kanayama_gains: KanayamaGains = field(default_factory=KanayamaGains)
+    velocity_loop: Literal["pid", "open"] = "pid"
+    feedforward: Literal["neural", "model", "none"] = "neural"
     speed_margin: float = 0.9
     pid_closed_loop_scale: float = 1.0
     accel_filter_s: float = 0.1
@@ -95,6 +107,22 @@ class PaperAgentConfig:
         if self.law not in ("paper", "kanayama"):
             raise ValueError(
                 f"PaperAgentConfig.law must be 'paper' or 'kanayama', got {self.law!r}"
+            )
+        if self.velocity_loop not in VELOCITY_LOOPS:
+            raise ValueError(
+                f"PaperAgentConfig.velocity_loop must be one of {VELOCITY_LOOPS}, "
+                f"got {self.velocity_loop!r}"
+            )
+        if self.feedforward not in FEEDFORWARDS:
+            raise ValueError(
+                f"PaperAgentConfig.feedforward must be one of {FEEDFORWARDS}, "
+                f"got {self.feedforward!r}"
+            )
+        if self.velocity_loop == "open" and self.feedforward != "model":
+            raise ValueError(
+                f"PaperAgentConfig: velocity_loop='open' needs feedforward='model' (a "
+                f"{self.feedforward!r} feed-forward has no feedback error to learn from or "
+                "no command at all)"
             )
         if not (0 < self.speed_margin <= 1):
             raise ValueError(
@@ -106,14 +134,16 @@ class PaperAgentConfig:
             )
 
 
-class KanayamaIdealAgent:
-    """Outer tracking law with a static inverse of the nominal motor model (no feedback).
+class TwoLevelController(BaseAgent):
+    """Outer tracking law + velocity loop + feed-forward, as :class:`PaperAgentConfig` says.
 
     Args:
         context: Env metadata (:meth:`AgentContext.from_env`).
-        config: Settings.
-        record_trace: Keep a per-step trace of internals in :attr:`trace`.
+        config: Settings (default: the paper, PID + neural feed-forward).
+        record_trace: Keep the last step's :class:`~agents.base.AgentTrace`.
     """
+
+    traced: ClassVar[bool] = True
 
     def __init__(
         self,
@@ -121,32 +151,52 @@ class KanayamaIdealAgent:
         config: PaperAgentConfig | None = None,
         record_trace: bool = False,
     ) -> None:
-        self.ctx, self.cfg = context, config or PaperAgentConfig()
+        super().__init__(context, record_trace)
+        self.cfg = config or PaperAgentConfig()
         self.cols = context.columns("e_x", "e_y", "e_theta", "v_r", "w_r", "v", "w")
         rob = context.robot
         self.top = self.cfg.speed_margin * rob.top_speed_mps
         self.track = rob.wheel.track_m
         self.w_max = 2.0 * self.top / self.track
-        self.record_trace = record_trace
-        self.trace: list[dict[str, np.ndarray]] = []
-        self.n_envs = 0
+        self.pid: VelocityPID | None = None
+        self.net: NeuralFeedforward | None = None
 
     # ---------------------------------------------------------------- state
     def _allocate(self, n: int) -> None:
-        self.n_envs = n
         self.eta_c_prev = np.zeros((n, 2))
         self.deta_c = np.zeros((n, 2))
         self.started = np.zeros(n, dtype=bool)
+        ctx, cfg = self.ctx, self.cfg
+        if cfg.velocity_loop == "pid":
+            gains = PIDGains.from_robot(ctx.robot, ctx.control_dt, cfg.pid_closed_loop_scale)
+            self.pid = VelocityPID(gains, n, ctx.control_dt, ctx.v_max)
+        if cfg.feedforward == "neural":
+            self.net = NeuralFeedforward(self._net_config(), n)
+
+    def _net_config(self) -> NeuralFFConfig:
+        ns = self.cfg.neural
+        scales = [self.top, self.w_max, *ns.accel_scale]
+        if ns.use_measured_eta:
+            scales += [self.top, self.w_max]
+        return NeuralFFConfig(
+            n_inputs=len(scales),
+            input_scale=tuple(scales),
+            output_scale=self.ctx.v_max,
+            hidden=ns.hidden,
+            learning_rate=ns.learning_rate,
+            leakage=ns.leakage,
+            init_std=ns.init_std,
+            seed=ns.seed,
+            normalized=ns.normalized,
+        )
 
     def _episode_start(self, mask: np.ndarray) -> None:
         self.started[mask] = False
         self.deta_c[mask] = 0.0
-
-    def reset(self) -> None:
-        """Forget all per-episode state."""
-        if self.n_envs:
-            self._episode_start(np.ones(self.n_envs, dtype=bool))
-        self.trace.clear()
+        if self.pid is not None:
+            self.pid.reset(mask)
+        if self.net is not None and not self.cfg.neural.warm:
+            self.net.reset(mask)
 
     # ---------------------------------------------------------------- levels
     def outer(self, obs: np.ndarray) -> np.ndarray:
@@ -175,128 +225,88 @@ class KanayamaIdealAgent:
         self.started[:] = True
         return self.deta_c
 
-    def inner(
-        self, eta_c: np.ndarray, deta_c: np.ndarray, eta: np.ndarray
-    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Wheel voltages for ``eta_c``: here the static nominal inverse."""
+    def model_inverse(self, eta_c: np.ndarray) -> np.ndarray:
+        """Static inverse of the nominal motor model: steady-state volts for ``eta_c``."""
         rob = self.ctx.robot
         m, r, b = rob.motor, rob.wheel.radius_m, 0.5 * rob.wheel.track_m
         omega = np.stack([eta_c[:, 0] - b * eta_c[:, 1], eta_c[:, 0] + b * eta_c[:, 1]], 1) / r
         torque = (rob.back_emf_damping_nms + m.viscous_friction_nms) * omega
         torque += rob.resisting_torque_nm * np.tanh(omega / 0.1)
-        u = (
+        return (
             torque
             * m.resistance_ohm
             / (m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a)
         )
-        u = np.clip(u, -self.ctx.v_max, self.ctx.v_max)
-        return u, {"u_ff": u}
-
-    # ---------------------------------------------------------------- API
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
-        """SB3-style predict (see :class:`agents.base.Agent`)."""
-        obs, single = as_batch(observation, len(self.ctx.obs_index))
-        if obs.shape[0] != self.n_envs:
-            self._allocate(obs.shape[0])
-        if episode_start is not None:
-            mask = np.asarray(episode_start, dtype=bool).reshape(-1)
-            if mask.shape != (obs.shape[0],):
-                raise ValueError(
-                    f"episode_start must have one entry per observation ({obs.shape[0]}), "
-                    f"got shape {np.shape(episode_start)}"
-                )
-            if mask.any():
-                self._episode_start(mask)
-        eta_c = self.outer(obs)
-        deta_c = self._derivative(eta_c)
-        u, parts = self.inner(eta_c, deta_c, obs[:, self.cols[5:7]])
-        if self.record_trace:
-            self.trace.append(
-                {
-                    "eta_c": eta_c.copy(),
-                    "deta_c": deta_c.copy(),
-                    "lyapunov": self.lyapunov(obs),
-                    "u": u.copy(),
-                    **parts,
-                }
-            )
-        return (u[0] if single else u), None
-
-
-class KanayamaPIDAgent(KanayamaIdealAgent):
-    """Outer tracking law + PID velocity loop (the paper without the network)."""
-
-    def _allocate(self, n: int) -> None:
-        super()._allocate(n)
-        gains = PIDGains.from_robot(
-            self.ctx.robot, self.ctx.control_dt, self.cfg.pid_closed_loop_scale
-        )
-        self.pid = VelocityPID(gains, n, self.ctx.control_dt, self.ctx.v_max)
-
-    def _episode_start(self, mask: np.ndarray) -> None:
-        super()._episode_start(mask)
-        self.pid.reset(mask)
 
     def feedforward(
         self, eta_c: np.ndarray, deta_c: np.ndarray, eta: np.ndarray
     ) -> np.ndarray | None:
-        """Feed-forward wheel voltages (none here)."""
+        """``U_ff`` (N, 2) [V]: the network on the desired signals, the model, or none."""
+        if self.net is not None:
+            ns = self.cfg.neural
+            parts = [eta_c, deta_c, eta] if ns.use_measured_eta else [eta_c, deta_c]
+            return self.net.forward(np.concatenate(parts, axis=1))
+        if self.cfg.feedforward == "model":
+            return self.model_inverse(eta_c)
         return None
 
-    def inner(
-        self, eta_c: np.ndarray, deta_c: np.ndarray, eta: np.ndarray
-    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """``u = sat(U_fb + U_ff)``."""
+    def inner(self, eta_c: np.ndarray, deta_c: np.ndarray, eta: np.ndarray) -> AgentTrace:
+        """The velocity level: ``u = sat(U_fb + U_ff)``; the network learns from ``U_fb``."""
         u_ff = self.feedforward(eta_c, deta_c, eta)
+        if self.pid is None:  # open loop: the model inverse alone
+            assert u_ff is not None  # guaranteed by PaperAgentConfig
+            u = np.clip(u_ff, -self.ctx.v_max, self.ctx.v_max)
+            return AgentTrace(u=u, eta_c=eta_c, deta_c=deta_c, u_ff=u)
         u_fb, u, saturated = self.pid(eta_c, eta, u_ff)
-        self.learn(u_fb, saturated)
-        parts = {"u_fb": u_fb, "saturated": saturated}
-        if u_ff is not None:
-            parts["u_ff"] = u_ff
-        return u, parts
-
-    def learn(self, u_fb: np.ndarray, saturated: np.ndarray) -> None:
-        """Online learning step (none here)."""
-
-
-class KanayamaPIDNeuralAgent(KanayamaPIDAgent):
-    """The paper: outer law + PID + online neural inverse dynamics, ``u = U_fb + U_ff``."""
-
-    def _allocate(self, n: int) -> None:
-        super()._allocate(n)
-        ns = self.cfg.neural
-        scales = [self.top, self.w_max, *ns.accel_scale]
-        if ns.use_measured_eta:
-            scales += [self.top, self.w_max]
-        config = NeuralFFConfig(
-            n_inputs=len(scales),
-            input_scale=tuple(scales),
-            output_scale=self.ctx.v_max,
-            hidden=ns.hidden,
-            learning_rate=ns.learning_rate,
-            leakage=ns.leakage,
-            init_std=ns.init_std,
-            seed=ns.seed,
-            normalized=ns.normalized,
+        if self.net is not None:  # feedback-error learning; pauses when saturated
+            self.net.update(u_fb, ~saturated)
+        return AgentTrace(
+            u=u, eta_c=eta_c, deta_c=deta_c, u_fb=u_fb, u_ff=u_ff, saturated=saturated
         )
-        self.net = NeuralFeedforward(config, n)
 
-    def _episode_start(self, mask: np.ndarray) -> None:
-        super()._episode_start(mask)
-        if not self.cfg.neural.warm:
-            self.net.reset(mask)
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        eta_c = self.outer(obs)
+        deta_c = self._derivative(eta_c)
+        trace = self.inner(eta_c, deta_c, obs[:, self.cols[5:7]])
+        if self.record_trace:
+            self.last_trace = replace(
+                trace,
+                eta_c=eta_c.copy(),
+                deta_c=deta_c.copy(),
+                u=trace.u.copy(),
+                lyapunov=self.lyapunov(obs),
+            )
+        return trace.u
 
-    def feedforward(self, eta_c: np.ndarray, deta_c: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        """``U_ff`` from the network on the desired signals."""
-        parts = [eta_c, deta_c, eta] if self.cfg.neural.use_measured_eta else [eta_c, deta_c]
-        return self.net.forward(np.concatenate(parts, axis=1))
 
-    def learn(self, u_fb: np.ndarray, saturated: np.ndarray) -> None:
-        """Feedback-error learning: ``U_fb`` is the error signal; pauses when saturated."""
-        self.net.update(u_fb, ~saturated)
+def _configured(
+    context: AgentContext,
+    config: PaperAgentConfig | None,
+    record_trace: bool,
+    velocity_loop: Literal["pid", "open"],
+    feedforward: Literal["neural", "model", "none"],
+) -> TwoLevelController:
+    cfg = replace(config or PaperAgentConfig(), velocity_loop=velocity_loop,
+                  feedforward=feedforward)  # fmt: skip
+    return TwoLevelController(context, cfg, record_trace)
+
+
+def KanayamaPIDNeuralAgent(
+    context: AgentContext, config: PaperAgentConfig | None = None, record_trace: bool = False
+) -> TwoLevelController:
+    """The paper: outer law + PID + online neural inverse dynamics, ``u = U_fb + U_ff``."""
+    return _configured(context, config, record_trace, "pid", "neural")
+
+
+def KanayamaPIDAgent(
+    context: AgentContext, config: PaperAgentConfig | None = None, record_trace: bool = False
+) -> TwoLevelController:
+    """Ablation: outer tracking law + PID velocity loop, no network."""
+    return _configured(context, config, record_trace, "pid", "none")
+
+
+def KanayamaIdealAgent(
+    context: AgentContext, config: PaperAgentConfig | None = None, record_trace: bool = False
+) -> TwoLevelController:
+    """Ablation: outer tracking law + static inverse of the nominal motor model, no feedback."""
+    return _configured(context, config, record_trace, "open", "model")

@@ -157,6 +157,34 @@ def recovery_time(
     return float((len(err) - 1 - k0) * dt)
 
 
+class _Series:
+    """A growing float64 array of equal-shaped rows (amortised doubling, one block).
+
+    Keeps a step's values in ``8 * size`` bytes instead of a Python list of small arrays
+    (about 100 bytes of object overhead each).
+    """
+
+    def __init__(self) -> None:
+        self.buf: np.ndarray | None = None
+        self.n = 0
+
+    def __len__(self) -> int:
+        return self.n
+
+    def append(self, value: Any) -> None:
+        row = np.asarray(value, dtype=np.float64)
+        if self.buf is None:
+            self.buf = np.empty((64, *row.shape))
+        elif self.n == len(self.buf):
+            self.buf = np.concatenate([self.buf, np.empty_like(self.buf)])
+        self.buf[self.n] = row
+        self.n += 1
+
+    def array(self) -> np.ndarray:
+        """The rows so far, (n, ...) (a copy)."""
+        return np.empty(0) if self.buf is None else self.buf[: self.n].copy()
+
+
 class EpisodeRecorder:
     """Collects the per-step ``info`` dicts of one episode and computes its metrics.
 
@@ -168,6 +196,7 @@ class EpisodeRecorder:
 
     _KEYS = ("pose", "reference_pose", "e_p", "eta", "eta_r", "applied_voltage_v",
              "wheel_slip_mps")  # fmt: skip
+    _OPTIONAL = ("wheel_speeds_radps",)  # kept when the info has it (the envs' does)
 
     def __init__(
         self, control_dt: float, v_max: float, change_times_s: tuple[float, ...] = ()
@@ -177,16 +206,24 @@ class EpisodeRecorder:
         if not (math.isfinite(v_max) and v_max > 0):
             raise ValueError(f"v_max must be > 0 V, got {v_max!r}")
         self.dt, self.v_max, self.change_times_s = control_dt, v_max, change_times_s
-        self.rows: dict[str, list[np.ndarray]] = {k: [] for k in self._KEYS}
-        self.energy: list[float] = []
+        self.rows: dict[str, _Series] = {k: _Series() for k in self._KEYS + self._OPTIONAL}
+        self.energy = _Series()
         self.terminal: dict[str, bool] = {"lost": False, "collided": False}
-        self.eta_c: list[np.ndarray] = []
-        self.fb_share: list[float] = []
+        self.eta_c = _Series()
+        self.fb_share = _Series()
+
+    @property
+    def n_steps(self) -> int:
+        """Steps recorded after the reset row."""
+        return len(self.rows["pose"]) - 1
 
     def add(self, info: dict[str, Any], terminated: bool = False) -> None:
         """Record one ``info`` (from ``reset`` first, then every ``step``)."""
         for k in self._KEYS:
-            self.rows[k].append(np.array(info[k], dtype=np.float64))  # copy: buffers get reused
+            self.rows[k].append(info[k])
+        for k in self._OPTIONAL:
+            if k in info:
+                self.rows[k].append(info[k])
         self.energy.append(float(info.get("electrical_energy_j", 0.0)))
         self.terminal["lost"] |= bool(info.get("lost", False))
         self.terminal["collided"] |= bool(info.get("collided", False))
@@ -199,14 +236,14 @@ class EpisodeRecorder:
     ) -> None:
         """Record the agent's internals for the step about to be taken (optional)."""
         if eta_c is not None:
-            self.eta_c.append(np.array(eta_c, dtype=np.float64).reshape(2))
+            self.eta_c.append(np.asarray(eta_c, dtype=np.float64).reshape(2))
         if u_fb is not None and u is not None:
             u_norm = max(float(np.linalg.norm(u)), 1e-9)
             self.fb_share.append(float(np.linalg.norm(u_fb)) / u_norm)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The recorded series as arrays (row 0 is the reset state)."""
-        return {k: np.array(v) for k, v in self.rows.items()}
+        return {k: v.array() for k, v in self.rows.items() if k in self._KEYS or len(v)}
 
     def metrics(self) -> dict[str, float]:
         """All applicable metrics of :data:`METRIC_INFO` (finite floats)."""
@@ -246,7 +283,7 @@ class EpisodeRecorder:
             "rms_eta_err": _rms(np.linalg.norm(eta_err, axis=1)),
             "control_effort_v2s": float(np.sum(u**2) * dt),
             # steps only: the reset info may carry the previous episode's last step
-            "electrical_energy_j": float(np.sum(self.energy[1:])),
+            "electrical_energy_j": float(np.sum(self.energy.array()[1:])),
             "saturation_share": float(
                 np.mean(np.any(np.abs(u) >= self.v_max * (1 - 1e-9), axis=1))
             ),
@@ -256,12 +293,12 @@ class EpisodeRecorder:
             "success": float(not (self.terminal["lost"] or self.terminal["collided"])),
             "episode_length_s": t_len,
         }
-        if self.eta_c:
-            eta_c = np.array(self.eta_c)[: len(eta_err)]
+        if len(self.eta_c):
+            eta_c = self.eta_c.array()[: len(eta_err)]
             out["rms_eta_c_err"] = _rms(
                 np.linalg.norm(eta_c - a["eta"][1 : len(eta_c) + 1], axis=1)
             )
-        share = np.array(self.fb_share)
+        share = self.fb_share.array()
         if share.size:
             out["fb_share"] = float(share.mean())
             out["fb_share_last_half"] = float(share[len(share) // 2 :].mean())

@@ -7,7 +7,6 @@ so ``annav-bench --help`` and ``annav-bench list`` start fast.
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -19,6 +18,8 @@ from annav_gym import __version__
 QUICK_SCENARIOS = ("nominal-circle", "nominal-figure-eight", "payload-x2")
 QUICK_STEPS = 500
 DEFAULT_SEEDS = "0-4"
+DEFAULT_OUT = "results/default"
+MAX_SEEDS = 100_000
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -27,8 +28,13 @@ def parse_seeds(text: str) -> list[int]:
     try:
         for part in text.split(","):
             if "-" in part.strip()[1:]:
-                lo, hi = part.split("-", 1)
-                seeds.extend(range(int(lo), int(hi) + 1))
+                lo, hi = (int(x) for x in part.split("-", 1))
+                if hi - lo >= MAX_SEEDS or len(seeds) + hi - lo >= MAX_SEEDS:
+                    raise argparse.ArgumentTypeError(
+                        f"seeds {text!r} name more than {MAX_SEEDS:,} seeds; at most "
+                        f"{MAX_SEEDS:,} per run"
+                    )
+                seeds.extend(range(lo, hi + 1))
             elif part.strip():
                 seeds.append(int(part))
     except ValueError:
@@ -62,13 +68,32 @@ def parse_hyperparams(items: Sequence[str]) -> dict[str, Any]:
     return out
 
 
-def _names(values: list[str] | None) -> list[str]:
-    """Names from ``a b`` or ``a,b`` forms, each once, in order."""
-    return list(dict.fromkeys(n for v in values or [] for n in v.split(",") if n))
+def _names(values: list[str] | None, option: str) -> list[str]:
+    """Names from ``a b`` or ``a,b`` forms, each once, in order (``[]`` if not given).
+
+    Raises:
+        ValueError: The option was given without a name.
+    """
+    if values is None:
+        return []
+    names = list(dict.fromkeys(n for v in values for n in v.split(",") if n.strip()))
+    if not names:
+        raise ValueError(f"{option} was given without a name; leave it out for the defaults")
+    return names
+
+
+def _out_dir(text: str | None, default: str, option: str = "--out") -> Path:
+    """The path of an output directory option (``ValueError`` for '' or an existing file)."""
+    if text is not None and not text.strip():
+        raise ValueError(f"{option} must name a directory, got ''")
+    path = Path(text or default)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{option} {path} exists and is not a directory")
+    return path
 
 
 def _list(args: argparse.Namespace) -> int:
-    from benchmarks.agents import AGENTS
+    from benchmarks.registry import AGENTS
     from benchmarks.scenarios import all_scenarios
 
     print(f"Scenarios (suite {args.suite}):")
@@ -82,11 +107,13 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from benchmarks import report, runner, scenarios
-    from benchmarks.agents import default_agents
+    from benchmarks import report, scenarios
+    from benchmarks.registry import default_agents
+    from benchmarks.results import RunDir
+    from benchmarks.run import run_benchmark
 
-    agents = _names(args.agents) or default_agents()
-    names, tags = _names(args.scenarios), _names(args.tags)
+    agents = _names(args.agents, "--agents") or default_agents()
+    names, tags = _names(args.scenarios, "--scenarios"), _names(args.tags, "--tags")
     if args.quick and not (names or tags):
         names = list(QUICK_SCENARIOS)
     chosen = scenarios.select(names, tags, suite=args.suite)
@@ -95,12 +122,12 @@ def _run(args: argparse.Namespace) -> int:
         if args.seeds is not None
         else ([0] if args.quick else parse_seeds(DEFAULT_SEEDS))
     )
-    out = Path(args.out or ("results/quick" if args.quick else "results/default"))
-    if args.fresh and out.exists():
-        shutil.rmtree(out)
+    out = _out_dir(args.out, "results/quick" if args.quick else DEFAULT_OUT)
+    if args.fresh:
+        RunDir(out).remove()  # only a run directory, only what a run writes
     t0 = time.perf_counter()
     try:
-        ran = runner.run_benchmark(
+        ran = run_benchmark(
             agents,
             chosen,
             seeds,
@@ -109,6 +136,7 @@ def _run(args: argparse.Namespace) -> int:
             steps=QUICK_STEPS if args.quick else None,
             progress=not args.no_progress,
             vectorized=args.vectorized,
+            argv=["annav-bench", *(args.argv or [])],
         )
     except KeyboardInterrupt:
         print(
@@ -126,21 +154,16 @@ def _run(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     from benchmarks import report
 
-    print(
-        report.report(
-            Path(args.run_dir),
-            Path(args.out) if args.out else None,
-            plots=not args.no_plots,
-            metric=args.metric,
-        )
-    )
+    run_dir = Path(args.run_dir)
+    out = _out_dir(args.out, str(run_dir / "report")) if args.out is not None else None
+    print(report.report(run_dir, out, plots=not args.no_plots, metric=args.metric))
     return 0
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from benchmarks.paper_figures import reproduce_paper
+    from benchmarks.paper.reproduce import reproduce_paper
 
-    out = Path(args.out)
+    out = _out_dir(args.out, "results/paper")
     numbers = reproduce_paper(out, seconds=args.seconds)
     print(f"figures and paper_reproduction.md written to {out}")
     for key, value in numbers.items():
@@ -149,7 +172,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from agents.rl.train import TrainConfig, train
+    from benchmarks.train import TrainConfig, train
 
     optional = {"residual_scale": args.residual_scale, "torch_threads": args.torch_threads}
     given = {k: v for k, v in optional.items() if v is not None}
@@ -158,7 +181,7 @@ def _train(args: argparse.Namespace) -> int:
         steps=args.steps,
         seed=args.seed,
         residual=args.residual,
-        out_dir=Path(args.out),
+        out_dir=_out_dir(args.out, "results/train"),
         eval_every=args.eval_every,
         progress=not args.no_progress,
         hyperparams=parse_hyperparams(args.hyperparams),
@@ -175,25 +198,29 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _perf(args: argparse.Namespace) -> int:
-    from benchmarks import perf
+    from benchmarks.perf import suite
 
-    return perf.main(args.suites)
+    return suite.main(args.suites)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``annav-bench``."""
+    fmt = argparse.ArgumentDefaultsHelpFormatter
     parser = argparse.ArgumentParser(
         prog="annav-bench",
         description="Benchmark adaptive and learned controllers on annav-gym tracking tasks.",
+        formatter_class=fmt,
     )
     parser.add_argument("--version", action="version", version=f"annav-bench {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    p = sub.add_parser("list", help="list scenarios and agents")
+    p = sub.add_parser("list", help="list scenarios and agents", formatter_class=fmt)
     p.add_argument("--suite", default="v1")
     p.set_defaults(func=_list)
 
-    p = sub.add_parser("run", help="run agents x scenarios x seeds and print the table")
+    p = sub.add_parser(
+        "run", help="run agents x scenarios x seeds and print the table", formatter_class=fmt
+    )
     p.add_argument("--agents", nargs="*", help="agent names (default: all default agents)")
     p.add_argument("--scenarios", nargs="*", help="scenario names (default: the whole suite)")
     p.add_argument("--tags", nargs="*", help="select scenarios by tag (e.g. perturbed)")
@@ -214,7 +241,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help=f"smoke run: {', '.join(QUICK_SCENARIOS)}, seed 0, {QUICK_STEPS} steps",
     )
-    p.add_argument("--fresh", action="store_true", help="delete the run directory first")
+    p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="delete the run in --out first (only a run directory: one with its manifest)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="tables only")
     p.add_argument(
@@ -225,19 +256,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_run)
 
-    p = sub.add_parser("report", help="re-render tables and plots from a run directory")
-    p.add_argument("run_dir")
+    p = sub.add_parser(
+        "report", help="re-render tables and plots from a run directory", formatter_class=fmt
+    )
+    p.add_argument("run_dir", nargs="?", default=DEFAULT_OUT, help="run directory")
     p.add_argument("--out", help="report directory (default RUN_DIR/report)")
     p.add_argument("--metric", default="rms_pos_err_m", help="metric of the printed table")
     p.add_argument("--no-plots", action="store_true")
     p.set_defaults(func=_report)
 
-    p = sub.add_parser("reproduce-paper", help="write the paper's figures 2-8 from our runs")
+    p = sub.add_parser(
+        "reproduce-paper", help="write the paper's figures 2-8 from our runs", formatter_class=fmt
+    )
     p.add_argument("--out", default="results/paper", help="output directory")
     p.add_argument("--seconds", type=float, default=30.0, help="episode length [s]")
     p.set_defaults(func=_reproduce)
 
-    p = sub.add_parser("train", help="train an SB3 policy on annav/TrackingRandom-v0")
+    p = sub.add_parser(
+        "train", help="train an SB3 policy on annav/TrackingRandom-v0", formatter_class=fmt
+    )
     p.add_argument("--algo", choices=["ppo", "sac", "td3"], default="ppo")
     p.add_argument("--steps", type=int, default=None, help="env steps (default: the YAML's)")
     p.add_argument("--seed", type=int, default=0)
@@ -273,7 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_train)
 
-    p = sub.add_parser("perf", help="measure env/agent steps per second against peers")
+    p = sub.add_parser(
+        "perf", help="measure env/agent steps per second against peers", formatter_class=fmt
+    )
     p.add_argument(
         "suites",
         nargs="*",
@@ -287,7 +326,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``annav-bench`` console script."""
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv
     if not hasattr(args, "func"):
         parser.print_help()
         return 0
@@ -295,3 +336,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except ValueError as exc:  # bad names, mismatching run directory, ...
         parser.exit(2, f"annav-bench: error: {exc}\n")
+    except OSError as exc:  # read-only or full disk, a path that is a file, ...
+        where = f" ({exc.filename})" if exc.filename else ""
+        parser.exit(2, f"annav-bench: error: {exc.strerror or exc}{where}\n")

@@ -19,7 +19,6 @@ from typing import Any, Literal
 
 import gymnasium as gym
 
-from agents.kanayama import PaperGains
 from annav_gym.perturbations import (
     ParameterChange,
     ParameterOffsets,
@@ -48,7 +47,10 @@ class Scenario:
         offset_jitter: Half-widths of a uniform random addition to the start offset, drawn
             from the episode's ``np_random`` [m, m, rad].
         perturbations: What is done to the robot.
-        paper_gains: Gains ``K`` the paper agent uses here (``None``: its defaults).
+        agent_overrides: Agent settings this scenario prescribes, as plain data (e.g.
+            ``{"paper_gains": (k1, k2, k3)}``, the gains ``K`` of eq. 6 the paper's fig. 6a/6b
+            use); each agent factory applies the ones its agent has
+            (:func:`benchmarks.registry.paper_config`).
         seed_policy: ``"episode"``: the episode seed seeds ``reset`` (noise, push
             directions); ``"trajectory"``: it also seeds the trajectory (``seed`` kwarg).
         steps: Episode length in control steps.
@@ -63,7 +65,7 @@ class Scenario:
     initial_offset: tuple[float, float, float] = Q0_A
     perturbations: Perturbations = field(default_factory=Perturbations)
     offset_jitter: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    paper_gains: PaperGains | None = None
+    agent_overrides: Mapping[str, Any] = field(default_factory=dict)
     seed_policy: Literal["episode", "trajectory"] = "episode"
     steps: int = 1500
     suite: str = "v1"
@@ -210,7 +212,7 @@ _V1 = [
         ("paper",),
         trajectory="circle",
         initial_offset=Q0_A,
-        paper_gains=PaperGains(2.3, 0.3, 3.8),
+        agent_overrides={"paper_gains": (2.3, 0.3, 3.8)},
     ),
     Scenario(
         "paper-fig6b",
@@ -218,7 +220,7 @@ _V1 = [
         ("paper",),
         trajectory="circle",
         initial_offset=Q0_B,
-        paper_gains=PaperGains(5.0, 5.0, 0.1),
+        agent_overrides={"paper_gains": (5.0, 5.0, 0.1)},
     ),
     _fig8(
         "payload-50",

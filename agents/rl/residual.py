@@ -127,7 +127,7 @@ class ResidualAgent:
         scale: float | None = None,
         base_config: PaperAgentConfig | None = None,
     ) -> ResidualAgent:
-        """Load the residual policy saved by :func:`agents.rl.train.train`.
+        """Load the residual policy saved by :func:`benchmarks.train.train`.
 
         ``scale`` defaults to the one recorded in the training summary next to the model
         (``<stem>.json``), else :data:`DEFAULT_SCALE`.

@@ -32,11 +32,13 @@ def episode(agent_cls, q0=(0.0, 0.0, 0.0), config=None, steps=1500, **env_kwargs
     agent = agent_cls(AgentContext.from_env(env), config, record_trace=True)
     obs, info = env.reset(seed=0, options={"initial_offset": q0})
     err, vel_err = [np.hypot(*info["e_p"][:2])], []
+    agent.traces = []  # every step's AgentTrace
     for k in range(steps):
         action, _ = agent.predict(obs, episode_start=np.array([k == 0]))
+        agent.traces.append(agent.last_trace)
         obs, _, terminated, truncated, info = env.step(action)
         err.append(np.hypot(*info["e_p"][:2]))
-        vel_err.append(agent.trace[-1]["eta_c"][0] - info["eta"])
+        vel_err.append(agent.last_trace.eta_c[0] - info["eta"])
         assert not terminated
     return np.array(err), np.array(vel_err), agent
 
@@ -83,14 +85,14 @@ def test_zero_learning_rate_equals_pid_only_exactly():
     frozen = PaperAgentConfig(neural=NeuralSettings(learning_rate=0.0))
     _, _, neural = episode(KanayamaPIDNeuralAgent, (0.2, 0.1, 0.1), frozen, steps=300)
     _, _, pid = episode(KanayamaPIDAgent, (0.2, 0.1, 0.1), frozen, steps=300)
-    for a, b in zip(neural.trace, pid.trace, strict=True):
-        np.testing.assert_array_equal(a["u"], b["u"])
-        assert np.all(a["u_ff"] == 0.0)
+    for a, b in zip(neural.traces, pid.traces, strict=True):
+        np.testing.assert_array_equal(a.u, b.u)
+        assert np.all(a.u_ff == 0.0) and b.u_ff is None
 
 
 def test_lyapunov_value_in_trace_decreases_overall():
     _, _, agent = episode(KanayamaPIDNeuralAgent, PAPER_CASES[0][0], steps=750, trajectory="line")
-    lyap = np.array([t["lyapunov"][0] for t in agent.trace])
+    lyap = np.array([t.lyapunov[0] for t in agent.traces])
     assert lyap[-1] < 0.05 * lyap[0]
 
 
@@ -107,7 +109,7 @@ def test_neural_feedforward_adapts_to_a_heavier_weaker_robot():
     rms_nn = np.sqrt(np.mean(np.sum(ev_nn[half:] ** 2, axis=1)))
     assert rms_nn <= 0.5 * rms_pid  # measured 0.46 (figure-eight, fig. 6a start)
     share = np.array(
-        [np.linalg.norm(t["u_fb"]) / max(np.linalg.norm(t["u"]), 1e-9) for t in agent.trace]
+        [np.linalg.norm(t.u_fb) / max(np.linalg.norm(t.u), 1e-9) for t in agent.traces]
     )
     assert share[0] == pytest.approx(1.0)  # U_ff starts at zero: all feedback
     # the network takes the load over: the feedback share falls and stays low
@@ -118,7 +120,7 @@ def test_neural_feedforward_adapts_to_a_heavier_weaker_robot():
 def test_feedback_rises_after_a_payload_jump_then_decays():
     jump = Perturbations(changes=(ParameterChange(15.0, ParameterOffsets(payload_kg=9.0)),))
     _, _, agent = episode(KanayamaPIDNeuralAgent, trajectory="circle", perturbations=jump)
-    fb = np.array([np.linalg.norm(t["u_fb"]) for t in agent.trace])
+    fb = np.array([np.linalg.norm(t.u_fb) for t in agent.traces])
     k = round(15.0 / 0.02)
     before, after, late = fb[k - 100 : k].mean(), fb[k : k + 50].max(), fb[-100:].mean()
     assert after > 2 * before  # the jump shows in the feedback ...

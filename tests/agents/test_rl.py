@@ -1,5 +1,7 @@
 """RL agents: tiny training runs that save, load and predict; SB3 tools on our agents."""
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -9,7 +11,14 @@ from stable_baselines3.common.evaluation import evaluate_policy
 import annav_gym  # noqa: F401
 from agents.base import Agent, AgentContext
 from agents.rl.policy import SB3Agent, load_model
-from agents.rl.train import TrainConfig, _policy_kwargs, load_agent, load_hyperparams, train
+from benchmarks.registry import _load_policy
+from benchmarks.train import TrainConfig, _policy_kwargs, load_hyperparams, train
+
+
+def load_agent(stem, ctx, base_config=None):
+    stem = Path(stem)
+    return _load_policy(stem.with_suffix("") if stem.suffix == ".zip" else stem, ctx, base_config)
+
 
 TINY = {
     "ppo": {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1},
@@ -119,7 +128,7 @@ def test_training_is_seeded(tmp_path):
 
 def _drive(name, scenario, seed):
     from annav_gym.metrics import EpisodeRecorder
-    from benchmarks.agents import make_agent
+    from benchmarks.registry import make_agent
 
     env = scenario.make_env(seed)
     agent = make_agent(name, AgentContext.from_env(env), scenario)
@@ -140,7 +149,7 @@ def _drive(name, scenario, seed):
 def test_shipped_policy_tracks_a_nominal_reference(name):
     """Each shipped model loads through the benchmark's registry, never loses a nominal
     figure-eight (30 s) and tracks it within 2x the paper agent's RMS position error."""
-    from benchmarks.agents import AGENTS
+    from benchmarks.registry import AGENTS
     from benchmarks.scenarios import get
 
     if not AGENTS[name].default:

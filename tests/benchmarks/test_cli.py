@@ -4,7 +4,9 @@ import sys
 import pytest
 
 from annav_gym import __version__
-from benchmarks import cli, perf
+from benchmarks import cli
+from benchmarks.perf import suite as perf
+from benchmarks.perf import timing
 
 
 def test_version_and_help(capsys):
@@ -33,8 +35,8 @@ def test_perf_rejects_unknown_suite():
 
 
 def test_perf_table_format():
-    rows = [perf.Measurement("x", 1234.0, (1000.0, 1500.0), "note")]
-    text = perf.format_table(rows)
+    rows = [timing.Measurement("x", 1234.0, (1000.0, 1500.0), "note")]
+    text = timing.format_table(rows)
     assert "1,234" in text and "note" in text
 
 
@@ -63,10 +65,11 @@ def test_train_reports_a_hyperparameter_of_the_wrong_type(capsys, tmp_path):
 
 
 def test_repeated_names_count_once_and_unknown_suites_are_refused(capsys, tmp_path):
-    from benchmarks import runner, scenarios
+    from benchmarks import scenarios
+    from benchmarks.run import runner
 
     assert [s.name for s in scenarios.select(["nominal-line", "nominal-line"])] == ["nominal-line"]
-    assert cli._names(["paper,pid", "paper"]) == ["paper", "pid"]
+    assert cli._names(["paper,pid", "paper"], "--agents") == ["paper", "pid"]
     with pytest.raises(ValueError, match="unknown suite 'v9'; valid: v1"):
         scenarios.select([], ["nominal"], suite="v9")
     with pytest.raises(SystemExit) as exc:
@@ -80,7 +83,7 @@ def test_repeated_names_count_once_and_unknown_suites_are_refused(capsys, tmp_pa
 
 
 def test_reproduce_paper_refuses_too_short_runs(tmp_path):
-    from benchmarks.paper_figures import reproduce_paper
+    from benchmarks.paper.reproduce import reproduce_paper
 
     for seconds in (5.0, float("inf")):
         with pytest.raises(ValueError, match="seconds must be finite and >= 10"):

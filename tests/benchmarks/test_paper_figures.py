@@ -6,7 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks.paper_figures import CASES, FIGURES, reproduce_paper, run_episode
+from benchmarks.paper.plots import FIGURES
+from benchmarks.paper.reproduce import reproduce_paper
+from benchmarks.paper.run import CASES, run_episode
 
 STEMS = {
     "fig2_velocity_pid",

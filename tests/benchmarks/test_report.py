@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks import report as rp
-from benchmarks import results, stats
+from benchmarks import report, results
+from benchmarks.report import stats
+from benchmarks.report import tables as rp
 
 AGENTS = ["paper", "imc_pid"]  # manifest order (not sorted)
 SCENARIOS = ["nominal-circle", "payload-step"]
@@ -236,7 +237,7 @@ def test_make_plots_writes_files_and_skips_missing_series(run_dir, records, tmp_
     import matplotlib.pyplot as plt
 
     (run_dir / "series" / "paper" / "payload-step" / "seed0.npz").write_bytes(b"not a zip")
-    paths = rp.make_plots(run_dir, tmp_path / "plots", records)
+    paths = report.make_plots(run_dir, tmp_path / "plots", records)
     names = {p.name for p in paths}
     for sc in SCENARIOS:
         for kind in ("trajectories", "error"):
@@ -251,27 +252,27 @@ def test_make_plots_writes_files_and_skips_missing_series(run_dir, records, tmp_
     for k in SEEDS:  # no series at all for a scenario: no path/error plot, no crash
         (run_dir / "series" / "imc_pid" / "nominal-circle" / f"seed{k}.npz").unlink()
         (run_dir / "series" / "paper" / "nominal-circle" / f"seed{k}.npz").unlink()
-    names = {p.name for p in rp.make_plots(run_dir, tmp_path / "plots2", records)}
+    names = {p.name for p in report.make_plots(run_dir, tmp_path / "plots2", records)}
     assert "trajectories_nominal-circle.png" not in names
     assert "error_payload-step.png" in names
 
 
 def test_report_end_to_end_and_byte_identical(run_dir, tmp_path):
     with pytest.warns(UserWarning):
-        text = rp.report(run_dir)
+        text = report.report(run_dir)
     out = run_dir / "report"
     assert "rms_pos_err_m [m]" in text and "success [-]" in text
     assert (out / "summary.txt").read_text() == text + "\n"
     assert (out / "bars_success.png").exists() and (out / "error_payload-step.pdf").exists()
     first = {n: (out / n).read_bytes() for n in ("summary.csv", "summary.md", "summary.tex")}
     with pytest.warns(UserWarning):
-        text2 = rp.report(run_dir, tmp_path / "again", plots=False)
+        text2 = report.report(run_dir, tmp_path / "again", plots=False)
     assert text2 == text
     for n, data in first.items():
         assert (tmp_path / "again" / n).read_bytes() == data
     assert not (tmp_path / "again" / "bars_success.png").exists()
     with pytest.raises(ValueError, match="unknown metric"), pytest.warns(UserWarning):
-        rp.report(run_dir, tmp_path / "bad", metric="nope")
+        report.report(run_dir, tmp_path / "bad", metric="nope")
     assert not (tmp_path / "bad").exists()
 
 

@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks import runner, scenarios
+from benchmarks import scenarios
+from benchmarks.results import EPISODES_FILE, MANIFEST_FILE, RunDir
+from benchmarks.run import runner
 from benchmarks.scenarios import Scenario
 
 ARGS = ["run", "--agents", "pid", "ideal", "--scenarios", "nominal-line", "nominal-circle",
@@ -19,7 +21,7 @@ ARGS = ["run", "--agents", "pid", "ideal", "--scenarios", "nominal-line", "nomin
 
 def records(run_dir: Path) -> dict:
     out = {}
-    for line in (run_dir / runner.EPISODES_FILE).read_text().splitlines():
+    for line in (run_dir / EPISODES_FILE).read_text().splitlines():
         try:
             r = json.loads(line)
         except json.JSONDecodeError:
@@ -68,13 +70,13 @@ def test_killed_run_resumes_to_the_same_results(tmp_path, reference, sig):
     assert 3 <= len(partial) < len(reference)
     if sig == signal.SIGINT:
         assert proc.returncode == 130
-    with open(out / runner.EPISODES_FILE, "a") as f:
+    with open(out / EPISODES_FILE, "a") as f:
         f.write('{"agent": "pid", "scen')  # a line cut by the kill
     proc = bench(out)
     _, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 0, stderr.decode()[-2000:]
     assert records(out) == reference  # nothing lost, same numbers
-    lines = [ln for ln in (out / runner.EPISODES_FILE).read_text().splitlines() if ln.endswith("}")]
+    lines = [ln for ln in (out / EPISODES_FILE).read_text().splitlines() if ln.endswith("}")]
     keys = [(r["agent"], r["scenario"], r["seed"]) for r in map(json.loads, lines)]
     assert len(keys) == len(set(keys)) == len(reference)  # nothing run twice
 
@@ -84,9 +86,9 @@ def test_same_seeds_same_numbers_in_process(tmp_path, reference):
     runner.run_benchmark(["pid"], chosen, [1], tmp_path, workers=1, steps=500, progress=False)
     got = records(tmp_path)
     assert got[("pid", "nominal-line", 1)] == reference[("pid", "nominal-line", 1)]
-    manifest = json.loads((tmp_path / runner.MANIFEST_FILE).read_text())
+    manifest = json.loads((tmp_path / MANIFEST_FILE).read_text())
     assert manifest["config"]["seeds"] == [1] and "numpy" in manifest["versions"]
-    assert runner.series_path(tmp_path, "pid", "nominal-line", 1).exists()
+    assert RunDir(tmp_path).series_path("pid", "nominal-line", 1).exists()
 
 
 def test_rerun_with_another_configuration_is_refused(tmp_path):

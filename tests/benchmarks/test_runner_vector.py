@@ -1,16 +1,20 @@
 """Vectorised runner: the same records and series as one episode per task, bitwise."""
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from annav_gym.perturbations import Perturbations, Push
-from benchmarks import cli, runner, runner_vector, scenarios
-from benchmarks.agents import AGENTS as REGISTRY
-from benchmarks.runner import Task
-from benchmarks.runner_vector import Group
+from benchmarks import cli, scenarios
+from benchmarks.registry import AGENTS as REGISTRY
+from benchmarks.results import EPISODES_FILE, MANIFEST_FILE, RunDir
+from benchmarks.run import plan as runner_vector
+from benchmarks.run import runner
+from benchmarks.run.plan import Group, Task
+from benchmarks.run.worker import run_group, run_task
 from benchmarks.scenarios import Scenario
 
 AGENTS = ["paper", "pid", "ideal"] + [a for a in ("ppo", "residual") if REGISTRY[a].default]
@@ -30,14 +34,14 @@ LOSING = Scenario(
 
 def records(run_dir: Path) -> dict:
     out = {}
-    for line in (run_dir / runner.EPISODES_FILE).read_text().splitlines():
+    for line in (run_dir / EPISODES_FILE).read_text().splitlines():
         r = json.loads(line)
         out[(r["agent"], r["scenario"], r["seed"])] = (r["metrics"], r["steps"])
     return out
 
 
 def series(run_dir: Path, key: tuple) -> dict:
-    with np.load(runner.series_path(run_dir, *key)) as f:
+    with np.load(RunDir(run_dir).series_path(*key)) as f:
         return {k: f[k] for k in f.files}
 
 
@@ -70,22 +74,23 @@ def test_a_group_with_some_seeds_done_runs_only_the_missing_ones(runs, tmp_path)
     per_episode, vectorized = runs
     out = tmp_path / "resumed"
     out.mkdir()
-    manifest = runner.MANIFEST_FILE
+    manifest = MANIFEST_FILE
     (out / manifest).write_text((vectorized / manifest).read_text())
+    shutil.copytree(vectorized / "series", out / "series")  # a run directory, less 4 records
     drop = {("paper", "push", 1), ("pid", "sensor-noise", 0), ("pid", "sensor-noise", 2),
             ("ideal", "nominal-random-spline", 2)}  # fmt: skip
     kept = [
         line
-        for line in (vectorized / runner.EPISODES_FILE).read_text().splitlines()
+        for line in (vectorized / EPISODES_FILE).read_text().splitlines()
         if tuple(json.loads(line)[k] for k in ("agent", "scenario", "seed")) not in drop
     ]
-    (out / runner.EPISODES_FILE).write_text("\n".join(kept) + "\n")  # fmt: skip
+    (out / EPISODES_FILE).write_text("\n".join(kept) + "\n")  # fmt: skip
     assert run(out, vectorized=True) == len(drop)
     assert records(out) == records(per_episode)
-    lines = (out / runner.EPISODES_FILE).read_text().splitlines()
+    lines = (out / EPISODES_FILE).read_text().splitlines()
     assert len(lines) == len(records(per_episode))  # nothing run twice
     for key in drop:
-        assert runner.series_path(out, *key).exists()
+        assert RunDir(out).series_path(*key).exists()
 
 
 def test_plan_groups_seeds_and_falls_back_where_env_arguments_differ():
@@ -101,15 +106,13 @@ def test_plan_groups_seeds_and_falls_back_where_env_arguments_differ():
 def test_robots_lost_early_stop_being_recorded():
     seeds = (3, 0, 1, 2)  # any order: robot i runs seeds[i]
     for agent in AGENTS:
-        got = runner_vector.run_group(Group(agent, LOSING, seeds, STEPS))
-        expected = [runner.run_episode(Task(agent, LOSING, k, STEPS)) for k in seeds]
-        assert [r["seed"] for r in got] == list(seeds)
-        assert [(r["metrics"], r["steps"]) for r in got] == [
-            (r["metrics"], r["steps"]) for r in expected
-        ]
-        lengths = [r["steps"] for r in got]
+        got = run_group(Group(agent, LOSING, seeds, STEPS))
+        expected = [run_task(Task(agent, LOSING, k, STEPS)) for k in seeds]
+        assert [r.seed for r in got] == list(seeds)
+        assert [(r.metrics, r.steps) for r in got] == [(r.metrics, r.steps) for r in expected]
+        lengths = [r.steps for r in got]
         assert min(lengths) < max(lengths) == STEPS and len(set(lengths)) > 2
-        assert {r["metrics"]["success"] for r in got} == {0.0, 1.0}
+        assert {r.metrics["success"] for r in got} == {0.0, 1.0}
 
 
 def test_cli_flag(tmp_path, capsys):

@@ -13,34 +13,13 @@ Plus the paper agent batched over N robots and SB3 PPO training through the SB3 
 
 from __future__ import annotations
 
-import statistics
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from benchmarks.perf import Measurement
-
-
-def _rate(
-    step: Callable[[], None], robots: int, target_s: float, repeats: int
-) -> tuple[float, tuple[float, float]]:
-    """Median robot-steps/s of ``step`` (which advances ``robots`` robots by one step)."""
-    step()
-    t0, n = time.perf_counter(), 0
-    while time.perf_counter() - t0 < 0.1 * target_s or n < 2:
-        step()
-        n += 1
-    per_call = (time.perf_counter() - t0) / n
-    calls = max(2, int(target_s / per_call))
-    rates = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            step()
-        rates.append(robots * calls / (time.perf_counter() - t0))
-    return statistics.median(rates), (min(rates), max(rates))
+from benchmarks.perf.timing import Measurement, rate
 
 
 def _stepper(env: Any, actions: np.ndarray) -> Callable[[], None]:
@@ -98,8 +77,8 @@ def measure_vector(
         venv = TrackingVectorEnv(num_envs=n)
         venv.reset(seed=0)
         actions = np.random.default_rng(0).uniform(0.0, 8.0, (n, 2))
-        ours, ours_spread = _rate(_stepper(venv, actions), n, target_s, repeats)
-        floor, floor_spread = _rate(
+        ours, ours_spread = rate(_stepper(venv, actions), n, target_s, repeats)
+        floor, floor_spread = rate(
             _raw_floor(n, venv.core.n_substeps, venv.core.world.physics_dt), n, target_s, repeats
         )
         rows.append(
@@ -114,7 +93,7 @@ def measure_vector(
         if n <= sync_max:
             sync = gym.make_vec("annav/Tracking-v0", num_envs=n, vectorization_mode="sync")
             sync.reset(seed=0)
-            sync_rate, sync_spread = _rate(_stepper(sync, actions), n, target_s, repeats)
+            sync_rate, sync_spread = rate(_stepper(sync, actions), n, target_s, repeats)
             rows.append(
                 Measurement(
                     f"SyncVectorEnv N={n}",
@@ -141,12 +120,14 @@ def measure_agent_batched(
         obs, _ = venv.reset(seed=0)
         agent = KanayamaPIDNeuralAgent(AgentContext.from_env(venv))
 
-        def act(agent: KanayamaPIDNeuralAgent = agent, obs: np.ndarray = obs) -> None:
+        def act(agent: Any = agent, obs: np.ndarray = obs) -> None:
             agent.predict(obs)
 
-        rate, spread = _rate(act, n, target_s, repeats)
+        steps_per_s, spread = rate(act, n, target_s, repeats)
         rows.append(
-            Measurement(f"KanayamaPIDNeuralAgent batched N={n}", rate, spread, "robot-steps/s")
+            Measurement(
+                f"KanayamaPIDNeuralAgent batched N={n}", steps_per_s, spread, "robot-steps/s"
+            )
         )
     return rows
 
@@ -171,12 +152,12 @@ def measure_ppo(n_envs: int = 16, steps: int = 32768) -> list[Measurement]:
     )
     t0 = time.perf_counter()
     model.learn(steps)
-    rate = steps / (time.perf_counter() - t0)
+    speed = steps / (time.perf_counter() - t0)
     return [
         Measurement(
             f"SB3 PPO learn via SB3TrackingVecEnv, {n_envs} robots",
-            rate,
-            (rate, rate),
+            speed,
+            (speed, speed),
             "env steps/s incl. gradient updates",
         )
     ]

@@ -1,21 +1,11 @@
-"""Turn a results directory of ``annav-bench run`` into paper-ready statistics and tables.
-
-Input (written by :mod:`benchmarks.runner`)::
-
-    <run_dir>/manifest.json      # {"config": {"agents": [...], "scenarios": [...], ...}}
-    <run_dir>/episodes.jsonl     # one record per finished episode
-    <run_dir>/series/<agent>/<scenario>/seed<k>.npz
-
-Output of :func:`report` (default ``<run_dir>/report``): ``summary.csv`` (long format, every
-metric), ``summary.md`` and ``summary.tex`` (one table per main metric, best per scenario in
-bold), ``summary.txt`` (the terminal tables) and the plots of :mod:`benchmarks.plots`.
+"""Statistics and tables of a run's records: terminal, CSV, Markdown and LaTeX.
 
 Statistics per (agent, scenario, metric) cell, over the seeds that have the metric: mean,
 sample std (``ddof=1``), interquartile mean and a percentile-bootstrap 95% CI of the mean.
 Each cell's bootstrap draws from its own generator, seeded from the report seed and the
 cell's names, so a cell's CI does not change when agents or scenarios are added. Agents and
 scenarios are ordered as in the manifest (names missing there follow, sorted). Only numpy is
-needed; matplotlib is imported by :func:`make_plots` only.
+needed.
 """
 
 from __future__ import annotations
@@ -30,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from annav_gym.metrics import METRIC_INFO
-from benchmarks.results import EpisodeRecord, load_results
-from benchmarks.stats import bootstrap_ci, cell_rng, iqm
+from benchmarks.report.stats import bootstrap_ci, cell_rng, iqm
+from benchmarks.results import EpisodeRecord
 
 MAIN_METRICS: tuple[str, ...] = (
     "rms_pos_err_m", "max_pos_err_m", "final_pos_err_m", "rms_heading_err_rad",
@@ -181,7 +171,8 @@ def _grid(aggs: Sequence[Aggregate], metric: str, agents: Sequence[str] | None =
     )
 
 
-def _check_metric(aggs: Sequence[Aggregate], metric: str) -> None:
+def check_metric(aggs: Sequence[Aggregate], metric: str) -> None:
+    """``ValueError`` listing the valid metrics unless ``metric`` is known or present."""
     valid = list(METRIC_INFO) + sorted({g.metric for g in aggs} - set(METRIC_INFO))
     if metric not in valid:
         raise ValueError(f"unknown metric {metric!r}; valid metrics: {', '.join(valid)}")
@@ -211,7 +202,7 @@ def format_table(aggs: Sequence[Aggregate], metric: str = "rms_pos_err_m",
     Raises:
         ValueError: ``metric`` is unknown (the message lists the valid names).
     """
-    _check_metric(aggs, metric)
+    check_metric(aggs, metric)
     g = _grid(aggs, metric, agents, scenarios)
     ns = sorted({c.n for c in g.cells.values()})
     n_txt = "-" if not ns else str(ns[0]) if len(ns) == 1 else f"{ns[0]}-{ns[-1]}"
@@ -310,40 +301,3 @@ def write_tables(aggs: Sequence[Aggregate], out_dir: Path,
         path.write_text(text, encoding="utf-8")
         paths.append(path)
     return paths
-
-
-def make_plots(run_dir: Path, out_dir: Path,
-               records: Sequence[EpisodeRecord] | None = None) -> list[Path]:  # fmt: skip
-    """Trajectory, error-over-time and bar plots (PNG + PDF); see :mod:`benchmarks.plots`."""
-    from benchmarks import plots
-
-    return plots.make_plots(run_dir, out_dir, records)
-
-
-def report(run_dir: Path, out_dir: Path | None = None, plots: bool = True,
-           metric: str = "rms_pos_err_m") -> str:  # fmt: skip
-    """Load, aggregate, write the tables (and plots) into ``out_dir``; return the terminal text.
-
-    Args:
-        run_dir: Results directory of ``annav-bench run``.
-        out_dir: Output directory (default ``run_dir / "report"``).
-        plots: Also write the plots.
-        metric: Metric of the first terminal table (a success-rate table follows).
-
-    Raises:
-        ValueError: No results in ``run_dir`` or an unknown ``metric``.
-    """
-    run_dir = Path(run_dir)
-    records = load_results(run_dir)
-    aggs = aggregate(records)
-    _check_metric(aggs, metric)
-    out = Path(out_dir) if out_dir is not None else run_dir / "report"
-    write_tables(aggs, out)
-    if plots:
-        make_plots(run_dir, out, records)
-    parts = [format_table(aggs, metric)]
-    if metric != "success" and any(g.metric == "success" for g in aggs):
-        parts.append(format_table(aggs, "success"))
-    text = "\n\n".join(parts)
-    (out / "summary.txt").write_text(text + "\n", encoding="utf-8")
-    return text

@@ -1,5 +1,8 @@
 """Train PPO, SAC or TD3 (pure or residual) on ``annav/TrackingRandom-v0``, reproducibly.
 
+Training is an experiment, so it lives here beside the runner; loading a saved policy as an
+agent stays with the policies (:mod:`agents.rl`).
+
 One function, top to bottom: build the vectorised training env (N robots in one pymunk
 Space through :class:`~annav_gym.vector.sb3.SB3TrackingVecEnv`, observations normalised by
 SB3's ``VecNormalize``, actions in ``[-1, 1]``), read the algorithm's hyperparameters from
@@ -21,11 +24,14 @@ from typing import Any
 
 import numpy as np
 
+import agents.rl
 from agents.base import AgentContext
 from agents.rl.policy import ALGOS, ObsNormalizer, SB3Agent
 from agents.rl.residual import DEFAULT_SCALE
+from benchmarks.episode import rollout
+from benchmarks.scenarios import get
 
-HYPERPARAMS = Path(__file__).parent / "hyperparams"
+HYPERPARAMS = Path(agents.rl.__file__).parent / "hyperparams"
 ENV_ID = "annav/TrackingRandom-v0"
 VALIDATION = (("nominal-figure-eight", 1000), ("nominal-circle", 1001), ("payload-x2", 1002),
               ("nominal-random-spline", 1003))  # fmt: skip
@@ -126,26 +132,13 @@ def validate(
     agent_factory: Any, episodes: tuple[tuple[str, int], ...] = VALIDATION, steps: int = 1500
 ) -> dict[str, float]:
     """Mean RMS position error and success rate of an agent on the validation episodes."""
-    from annav_gym.metrics import EpisodeRecorder
-    from benchmarks.scenarios import get
-
     rms, success = [], []
     for name, seed in episodes:
         scenario = get(name)
         env = scenario.make_env(seed, max_episode_steps=steps)
         agent = agent_factory(AgentContext.from_env(env))
-        rec = EpisodeRecorder(env.unwrapped.control_dt, env.unwrapped.v_max)  # type: ignore[attr-defined]
-        obs, info = env.reset(seed=seed)
-        rec.add(info)
-        start = np.array([True])
-        for _ in range(steps):
-            action, _ = agent.predict(obs, episode_start=start)
-            start[0] = False
-            obs, _, terminated, truncated, info = env.step(action)
-            rec.add(info)
-            if terminated or truncated:
-                break
-        m = rec.metrics()
+        m = rollout(agent, env, seed, steps, change_times_s=scenario.change_times_s).metrics()
+        env.close()
         rms.append(m["rms_pos_err_m"])
         success.append(m["success"])
     return {"val_rms_pos_err_m": float(np.mean(rms)), "val_success": float(np.mean(success))}
@@ -288,20 +281,3 @@ def _plot_curve(path: Path, curve: list[dict[str, float]]) -> None:
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-
-
-def load_agent(stem: Path, context: AgentContext, base_config: Any = None) -> Any:
-    """The agent saved under ``<stem>.zip`` (``stem`` may also be the ``.zip`` path).
-
-    A stem ending in ``_residual`` loads a :class:`ResidualAgent` whose paper agent uses
-    ``base_config`` (default: the paper agent's defaults, as in training).
-    """
-    from agents.rl.residual import ResidualAgent
-
-    stem = Path(stem)
-    if stem.suffix == ".zip":  # the model file itself is fine too
-        stem = stem.with_suffix("")
-    zip_path = Path(f"{stem}.zip")
-    if Path(stem).name.endswith("_residual"):
-        return ResidualAgent.from_files(context, zip_path, base_config=base_config)
-    return SB3Agent(context, zip_path)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import re
 import warnings
-import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -18,35 +17,13 @@ from typing import Any
 import numpy as np
 
 from annav_gym.metrics import METRIC_INFO
-from benchmarks.report import aggregate
-from benchmarks.results import EpisodeRecord, load_results
+from benchmarks.report.tables import aggregate
+from benchmarks.results import EpisodeRecord, RunDir, load_results, read_series
 
 BAR_METRICS: tuple[str, ...] = (
     "rms_pos_err_m", "rms_heading_err_rad", "control_effort_v2s", "success",
 )  # fmt: skip
 """Metrics with a grouped bar chart (scenarios on x, one bar per agent, 95% CI)."""
-
-SERIES_KEYS = ("t_s", "pose", "reference_pose", "pos_err_m")
-
-
-def series_file(run_dir: Path, agent: str, scenario: str, seed: int) -> Path:
-    """Path of one episode's time series (as written by :mod:`benchmarks.runner`)."""
-    return Path(run_dir) / "series" / agent / scenario / f"seed{seed}.npz"
-
-
-def load_series(path: Path) -> dict[str, np.ndarray] | None:
-    """The arrays of a series file as float64, or ``None`` if missing, unreadable or partial."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            out = {k: np.asarray(z[k], dtype=np.float64) for k in z.files}
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
-        return None
-    if any(k not in out for k in SERIES_KEYS) or out["t_s"].size == 0:
-        return None
-    n = out["t_s"].shape[0]
-    if out["pose"].shape != (n, 3) or out["reference_pose"].shape != (n, 3):
-        return None
-    return out if out["pos_err_m"].shape == (n,) else None
 
 
 def _safe(name: str) -> str:
@@ -86,6 +63,7 @@ def make_plots(run_dir: Path, out_dir: Path,
     from matplotlib.figure import Figure
 
     run_dir, out_dir = Path(run_dir), Path(out_dir)
+    run = RunDir(run_dir)
     records = load_results(run_dir) if records is None else list(records)
     out_dir.mkdir(parents=True, exist_ok=True)
     agents = list(dict.fromkeys(r.agent for r in records))
@@ -96,7 +74,7 @@ def make_plots(run_dir: Path, out_dir: Path,
         per_agent: dict[str, list[dict[str, np.ndarray]]] = {}
         for a in agents:
             seeds = sorted(r.seed for r in records if r.agent == a and r.scenario == sc)
-            loaded = [load_series(series_file(run_dir, a, sc, k)) for k in seeds]
+            loaded = [read_series(run.series_path(a, sc, k)) for k in seeds]
             if found := [s for s in loaded if s is not None]:
                 per_agent[a] = found
         if not per_agent:

@@ -1,7 +1,7 @@
 """The figures of ``annav-bench reproduce-paper`` (matplotlib, PNG + PDF, no pyplot).
 
 :func:`write_figures` draws the paper's figures 2-8 and the Lyapunov figure from the runs
-of :mod:`benchmarks.paper_figures`.
+of :mod:`benchmarks.paper.run`.
 """
 
 from __future__ import annotations
@@ -9,12 +9,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from benchmarks.paper_figures import PaperRun
+from benchmarks.paper.run import PaperRun
 
 FIGURES = tuple(
     "fig2_velocity_pid fig3_velocity_feedforward fig4_motor_voltages fig5_velocity_errors "

@@ -5,19 +5,19 @@ One *step* is what the controller does every control period: ``forward(x)`` foll
 ``repeats`` timed runs (each ~``target_s`` long, after a warm-up), for the numpy backend, torch
 with one thread and torch with its default thread count.
 
-Run ``python -m benchmarks.perf_neural`` for a table with the numpy/torch ratio per N.
+``annav-bench perf neural`` reports it (numpy/torch ratio per N).
 """
 
 from __future__ import annotations
 
 import statistics
-import time
 from collections.abc import Sequence
 from typing import Any, Protocol
 
 import numpy as np
 
 from agents.neural_ff import NeuralFeedforward, NeuralFFConfig
+from benchmarks.perf.timing import rate
 
 CONFIG = NeuralFFConfig(n_inputs=4, input_scale=(1.0, 2.0, 1.0, 4.0), output_scale=12.0)
 
@@ -34,19 +34,14 @@ def _steps_per_s(net: _Net, n: int, repeats: int, target_s: float) -> list[float
     xs = rng.uniform(-1.0, 1.0, (pool, n, CONFIG.n_inputs))
     fbs = rng.normal(0.0, 1.0, (pool, n, 2))
     active = np.ones(n, bool)
+    state = {"k": 0}
 
-    def run(steps: int) -> float:
-        t0 = time.perf_counter()
-        for k in range(steps):
-            net.forward(xs[k % pool])
-            net.update(fbs[k % pool], active)
-        return time.perf_counter() - t0
+    def step() -> None:
+        k = state["k"] = (state["k"] + 1) % pool
+        net.forward(xs[k])
+        net.update(fbs[k], active)
 
-    steps = 8
-    while (dt := run(steps)) < 0.05:  # warm-up and calibration
-        steps *= 4
-    steps = max(1, int(steps * target_s / dt))
-    return [steps / run(steps) for _ in range(repeats)]
+    return [rate(step, target_s=target_s, repeats=1)[0] for _ in range(repeats)]
 
 
 def measure_neural(
@@ -109,8 +104,3 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         cells += [f"{np_s / v:.2f}" for v in t_s]
         lines.append(" | ".join(f"{c:>15}" for c in cells))
     return "\n".join(lines)
-
-
-if __name__ == "__main__":
-    print("forward+update steps/s (median of 5; one step = all N robots)")
-    print(format_table(measure_neural()))

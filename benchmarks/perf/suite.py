@@ -1,6 +1,6 @@
 """Performance suite: steps per second of our envs and agents against peers in the same run.
 
-Run ``python -m benchmarks.perf [env|agent|all]`` or ``annav-bench perf``. Every number is
+Run ``annav-bench perf [suite ...]``. Every number is
 the median over repetitions, and every speed is reported next to a peer measured in the
 same process (Gymnasium's Pendulum-v1 for the env), so the ratios transfer across machines.
 """
@@ -9,42 +9,13 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-
-@dataclass(frozen=True)
-class Measurement:
-    """One timed quantity.
-
-    Attributes:
-        name: What was measured.
-        steps_per_s: Median steps per second over the repetitions.
-        spread: (min, max) steps per second over the repetitions.
-        note: Extra context (e.g. the ratio to a peer).
-    """
-
-    name: str
-    steps_per_s: float
-    spread: tuple[float, float]
-    note: str = ""
-
-
-def _time_steps(
-    step: Callable[[], None], n_steps: int, repeats: int
-) -> tuple[float, tuple[float, float]]:
-    rates = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(n_steps):
-            step()
-        rates.append(n_steps / (time.perf_counter() - t0))
-    return statistics.median(rates), (min(rates), max(rates))
+from benchmarks.perf.timing import Measurement, format_table, rate
 
 
 def _env_stepper(env_id: str, seed: int, n_actions: int = 4096) -> Callable[[], None]:
@@ -65,15 +36,15 @@ def _env_stepper(env_id: str, seed: int, n_actions: int = 4096) -> Callable[[], 
     return step
 
 
-def measure_env(n_steps: int = 20000, repeats: int = 5, seed: int = 0) -> list[Measurement]:
+def measure_env(target_s: float = 0.4, repeats: int = 5, seed: int = 0) -> list[Measurement]:
     """Env steps/s of annav/Tracking-v0 and Pendulum-v1, interleaved, plus the ratios."""
     import annav_gym  # noqa: F401  (registers the ids)
 
     ours, peer = _env_stepper("annav/Tracking-v0", seed), _env_stepper("Pendulum-v1", seed)
     ours_rates, peer_rates = [], []
     for _ in range(repeats):  # interleave so both see the same machine load
-        ours_rates.append(_time_steps(ours, n_steps, 1)[0])
-        peer_rates.append(_time_steps(peer, n_steps, 1)[0])
+        ours_rates.append(rate(ours, target_s=target_s, repeats=1)[0])
+        peer_rates.append(rate(peer, target_s=target_s, repeats=1)[0])
     o, p = statistics.median(ours_rates), statistics.median(peer_rates)
     dt = gym.make("annav/Tracking-v0").unwrapped.control_dt  # type: ignore[attr-defined]
     ratios = [a / b for a, b in zip(ours_rates, peer_rates, strict=True)]
@@ -88,7 +59,7 @@ def measure_env(n_steps: int = 20000, repeats: int = 5, seed: int = 0) -> list[M
     ]
 
 
-def measure_agents(n_steps: int = 5000, repeats: int = 5, seed: int = 0) -> list[Measurement]:
+def measure_agents(target_s: float = 0.3, repeats: int = 5, seed: int = 0) -> list[Measurement]:
     """Steps/s of the paper agent and its ablations on one robot (online update included)."""
     import annav_gym  # noqa: F401
     from agents.base import AgentContext
@@ -111,14 +82,14 @@ def measure_agents(n_steps: int = 5000, repeats: int = 5, seed: int = 0) -> list
             k = state["k"] = (state["k"] + 1) % 256
             agent.predict(observations[k])
 
-        rate, spread = _time_steps(step, n_steps, repeats)
-        rows.append(Measurement(f"{cls.__name__}.predict (1 robot)", rate, spread))
+        steps_per_s, spread = rate(step, target_s=target_s, repeats=repeats)
+        rows.append(Measurement(f"{cls.__name__}.predict (1 robot)", steps_per_s, spread))
     return rows
 
 
 def measure_neural_backends(repeats: int = 5) -> list[Measurement]:
     """The feed-forward network's online step, numpy against torch, N = 1 and 1024."""
-    from benchmarks.perf_neural import measure_neural
+    from benchmarks.perf.neural import measure_neural
 
     rows = measure_neural((1, 1024), repeats=repeats)
     numpy_rate = {r["n_envs"]: r["steps_per_s"] for r in rows if r["backend"] == "numpy"}
@@ -139,29 +110,20 @@ def measure_neural_backends(repeats: int = 5) -> list[Measurement]:
     return out
 
 
-def format_table(rows: Sequence[Measurement]) -> str:
-    """Plain-text table of measurements."""
-    lines = [f"{'measurement':42s} {'steps/s':>12s} {'min..max':>21s}  note"]
-    for r in rows:
-        spread = f"{r.spread[0]:,.0f}..{r.spread[1]:,.0f}"
-        lines.append(f"{r.name:42s} {r.steps_per_s:12,.0f} {spread:>21s}  {r.note}")
-    return "\n".join(lines)
-
-
 def _vector() -> list[Measurement]:
-    from benchmarks.perf_vector import measure_vector
+    from benchmarks.perf.vector import measure_vector
 
     return measure_vector()
 
 
 def _agent_batched() -> list[Measurement]:
-    from benchmarks.perf_vector import measure_agent_batched
+    from benchmarks.perf.vector import measure_agent_batched
 
     return measure_agent_batched()
 
 
 def _ppo() -> list[Measurement]:
-    from benchmarks.perf_vector import measure_ppo
+    from benchmarks.perf.vector import measure_ppo
 
     return measure_ppo()
 
@@ -197,7 +159,3 @@ def main(argv: Sequence[str] | None = None) -> int:
     np.set_printoptions(precision=3)
     print(format_table(rows))
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

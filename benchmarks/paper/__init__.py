@@ -1,0 +1,1 @@
+"""Reproduction of the paper's section 5: episodes, numbers, figures."""

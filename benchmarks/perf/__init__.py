@@ -1,0 +1,1 @@
+"""Performance suites: steps per second of our envs and agents against peers in one run."""

@@ -1,0 +1,156 @@
+"""Agents the benchmark knows by name, each with the facts the runner needs about it.
+
+An :class:`AgentSpec` says how to build the agent for an episode (from the env's
+:class:`~agents.base.AgentContext` and the scenario) and what the runner may rely on:
+whether its batched ``predict`` is bitwise its single-robot one (``batch_exact``: then one
+instance drives all robots of a vectorised group), whether it reports an
+:class:`~agents.base.AgentTrace` (``traced``), whether it needs torch. Scenarios never
+import agents: where a scenario prescribes agent settings (the paper's gains of fig. 6a/6b)
+it names them as plain data in ``Scenario.agent_overrides``, and the factories here apply
+the ones their agent has.
+
+Factories import what they need when called, so listing agents or running only the
+classical controllers never imports torch or Stable-Baselines3.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import agents
+from agents.base import Agent, AgentContext
+from benchmarks.scenarios import Scenario
+
+MODELS = Path(agents.__file__).resolve().parent / "models"
+"""Shipped trained policies (see agents/models/README.md)."""
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """A named agent and its facts.
+
+    Attributes:
+        name: Command-line name.
+        description: One line for ``annav-bench list``.
+        factory: ``(context, scenario) -> Agent``.
+        default: Part of ``annav-bench run`` without ``--agents``.
+        batch_exact: Its batched ``predict`` equals the single-robot one bitwise.
+        traced: It reports an :class:`~agents.base.AgentTrace` (``traced = True``).
+        needs_torch: Building it imports torch and Stable-Baselines3.
+    """
+
+    name: str
+    description: str
+    factory: Callable[[AgentContext, Scenario], Agent]
+    default: bool = True
+    batch_exact: bool = False
+    traced: bool = False
+    needs_torch: bool = False
+
+    def identity(self) -> dict[str, Any]:
+        """What defines the agent for a record's cell hash (name and factory path)."""
+        f = self.factory
+        return {"name": self.name, "factory": f"{f.__module__}:{f.__qualname__}"}
+
+
+def paper_config(scenario: Scenario, **fields: Any) -> Any:
+    """The paper agent's configuration with the scenario's overrides (and ``fields``)."""
+    from agents.kanayama import PaperGains
+    from agents.paper import PaperAgentConfig
+
+    overrides = dict(scenario.agent_overrides)
+    if "paper_gains" in overrides:
+        overrides["paper_gains"] = PaperGains(*overrides["paper_gains"])
+    unknown = sorted(set(overrides) - set(PaperAgentConfig.__dataclass_fields__))
+    if unknown:
+        raise ValueError(
+            f"scenario {scenario.name!r}: agent_overrides {unknown} are not settings of the "
+            f"paper agent; valid: {sorted(PaperAgentConfig.__dataclass_fields__)}"
+        )
+    return replace(PaperAgentConfig(), **overrides, **fields)
+
+
+def _two_level(velocity_loop: str, feedforward: str) -> Callable[[AgentContext, Scenario], Agent]:
+    def factory(ctx: AgentContext, scenario: Scenario) -> Agent:
+        from agents.paper import TwoLevelController
+
+        cfg = paper_config(scenario, velocity_loop=velocity_loop, feedforward=feedforward)
+        return TwoLevelController(ctx, cfg)
+
+    factory.__qualname__ = f"two_level[{velocity_loop}+{feedforward}]"
+    return factory
+
+
+def _load_policy(stem: Path, ctx: AgentContext, base_config: Any) -> Agent:
+    """A shipped SB3 policy: plain or residual (on the paper agent with ``base_config``)."""
+    from agents.rl.policy import SB3Agent
+    from agents.rl.residual import ResidualAgent
+
+    zip_path = Path(f"{stem}.zip")
+    if stem.name.endswith("_residual"):
+        return ResidualAgent.from_files(ctx, zip_path, base_config=base_config)
+    return SB3Agent(ctx, zip_path)
+
+
+def _sb3(stem: str) -> Callable[[AgentContext, Scenario], Agent]:
+    def factory(ctx: AgentContext, scenario: Scenario) -> Agent:
+        path = MODELS / f"{stem}.zip"
+        if not path.exists():
+            raise ValueError(
+                f"the {stem} policy is not shipped ({path} missing); train it with "
+                f"annav-bench train (see agents/models/README.md)"
+            )
+        return _load_policy(MODELS / stem, ctx, paper_config(scenario))
+
+    factory.__qualname__ = f"sb3[{stem}]"
+    return factory
+
+
+def _shipped(stem: str) -> bool:
+    return (MODELS / f"{stem}.zip").exists()
+
+
+AGENTS: dict[str, AgentSpec] = {
+    spec.name: spec
+    for spec in (
+        AgentSpec("paper", "the paper: Kanayama law (eq. 6) + PID + online neural "
+                  "feed-forward (feedback-error learning)", _two_level("pid", "neural"),
+                  traced=True),
+        AgentSpec("pid", "ablation: Kanayama law + PID velocity loop, no network",
+                  _two_level("pid", "none"), batch_exact=True, traced=True),
+        AgentSpec("ideal", "ablation: Kanayama law + static inverse of the nominal motor "
+                  "model, no velocity feedback", _two_level("open", "model"),
+                  batch_exact=True, traced=True),
+        AgentSpec("pid-model", "ablation: Kanayama law + PID + the static model inverse as "
+                  "feed-forward (no learning)", _two_level("pid", "model"), default=False,
+                  batch_exact=True, traced=True),
+        AgentSpec("ppo", "PPO policy (voltages from observations), trained on "
+                  "TrackingRandom-v0", _sb3("ppo"), _shipped("ppo"), needs_torch=True),
+        AgentSpec("sac", "SAC policy, trained on TrackingRandom-v0", _sb3("sac"),
+                  _shipped("sac"), needs_torch=True),
+        AgentSpec("residual", "the paper agent + a PPO residual voltage correction",
+                  _sb3("ppo_residual"), _shipped("ppo_residual"), needs_torch=True),
+    )
+}  # fmt: skip
+"""Agents by name."""
+
+
+def get_spec(name: str) -> AgentSpec:
+    """The spec of agent ``name``; ``ValueError`` lists the valid names."""
+    try:
+        return AGENTS[name]
+    except KeyError:
+        raise ValueError(f"unknown agent {name!r}; valid: {', '.join(AGENTS)}") from None
+
+
+def make_agent(name: str, ctx: AgentContext, scenario: Scenario) -> Agent:
+    """Build agent ``name`` for one episode; ``ValueError`` lists the valid names."""
+    return get_spec(name).factory(ctx, scenario)
+
+
+def default_agents() -> list[str]:
+    """Agents that ``annav-bench run`` compares by default."""
+    return [name for name, spec in AGENTS.items() if spec.default]

@@ -1,0 +1,109 @@
+"""The benchmark runner: agents x scenarios x seeds, in parallel, resumable, never mixed.
+
+The driver (this module) owns the run directory (:class:`~benchmarks.results.RunDir`): it
+takes the directory's lock, creates or checks the manifest, repairs what a kill left
+(a torn last line, a missing or truncated series file: those episodes run again), refuses
+to resume onto records made by other code or another cell definition, plans the missing
+episodes and appends each record as its job completes. Workers
+(:mod:`benchmarks.run.worker`) only write their episodes' series files. A killed run loses
+at most the jobs in flight; rerunning the same command finishes it.
+
+With ``vectorized=True`` (``annav-bench run --vectorized``) the missing seeds of each
+(agent, scenario) run together as the robots of one vector env, with the same records and
+series; the mode is not part of the configuration, so either mode resumes a run of the
+other.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from benchmarks.results import RunDir, code_version
+from benchmarks.run.local import execute
+from benchmarks.run.plan import Job, Task, cell_definition, check_grid, plan
+from benchmarks.scenarios import Scenario
+
+
+def run_config(
+    agents: Sequence[str], scenarios: Sequence[Scenario], seeds: Sequence[int], steps: int | None
+) -> dict[str, Any]:
+    """The configuration a manifest records (and a resume must match)."""
+    return {
+        "agents": list(agents),
+        "scenarios": [s.name for s in scenarios],
+        "seeds": [int(s) for s in seeds],
+        "steps_override": steps,
+        "scenario_definitions": {s.name: s.describe() for s in scenarios},
+    }
+
+
+def run_benchmark(
+    agents: Sequence[str],
+    scenarios: Sequence[Scenario],
+    seeds: Sequence[int],
+    run_dir: Path,
+    workers: int | None = None,
+    steps: int | None = None,
+    progress: bool = True,
+    vectorized: bool = False,
+    argv: list[str] | None = None,
+) -> int:
+    """Run every (agent, scenario, seed) not yet in ``run_dir``; return how many ran.
+
+    Args:
+        agents: Agent names (:data:`benchmarks.registry.AGENTS`).
+        scenarios: Scenarios.
+        seeds: Episode seeds.
+        run_dir: Output directory (created; resumed if it holds this run).
+        workers: Worker processes (default: all cores; capped at the number of jobs; 1 runs
+            in this process).
+        steps: Override every scenario's episode length (``--quick``).
+        progress: Show a progress bar on stderr.
+        vectorized: Run the seeds of each (agent, scenario) as the robots of one vector
+            env; same records. Workers then take whole groups, and a kill loses the groups
+            in flight.
+        argv: Command line for the manifest (default ``sys.argv``).
+
+    Raises:
+        ValueError: Unknown agents, an empty or too large grid, ``workers < 1``, a
+            directory that is not this run, or a resume that would mix results.
+    """
+    agents = list(dict.fromkeys(agents))  # a repeated name runs once
+    scenarios = list({s.name: s for s in scenarios}.values())
+    seeds = list(dict.fromkeys(int(k) for k in seeds))
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers must be >= 1 (or None for all cores), got {workers!r}")
+    check_grid(agents, scenarios, seeds)
+    cells = {(a, s.name, k): cell_definition(a, s, steps or s.steps)
+             for s in scenarios for a in agents for k in seeds}  # fmt: skip
+    run = RunDir(run_dir)
+    run.prepare()
+    with run.locked():
+        existed = run.open(run_config(agents, scenarios, seeds, steps), argv)
+        done = run.repair() if existed else {}
+        run.check_records(done, cells)
+        tasks = [Task(a, s, k, steps or s.steps) for s in scenarios for a in agents
+                 for k in seeds if (a, s.name, k) not in done]  # fmt: skip
+        if not tasks:
+            return 0
+        jobs: list[Job] = plan(tasks) if vectorized else list(tasks)
+        from tqdm import tqdm
+
+        total = len(tasks) + len(done)
+        bar = tqdm(total=total, initial=total - len(tasks), unit="ep", disable=not progress,
+                   file=sys.stderr, desc="episodes")  # fmt: skip
+        ran = 0
+        try:
+            n_workers = max(1, workers or os.cpu_count() or 1)
+            for records in execute(jobs, run.path, n_workers, code_version()):
+                for record in records:
+                    run.append(record)
+                    ran += 1
+                    bar.update(1)
+        finally:
+            bar.close()
+        return ran
