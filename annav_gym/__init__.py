@@ -13,8 +13,10 @@ __version__ = "0.1.0"
 EPISODE_STEPS = 1500
 """Episode length of the registered ids: 1500 control steps of 20 ms = 30 s."""
 
+# Tracking-v0 is TrackingConfig() itself (no kwargs), so that
+# ``gymnasium.make("annav/Tracking-v0", config=cfg)`` is exactly ``cfg``.
 _IDS: dict[str, dict[str, object]] = {
-    "annav/Tracking-v0": {"trajectory": "figure_eight"},
+    "annav/Tracking-v0": {},
     "annav/TrackingRandom-v0": {"randomize": True},
 }
 for _env_id, _kwargs in _IDS.items():

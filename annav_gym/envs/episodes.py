@@ -1,7 +1,8 @@
-"""What each episode is: reference, start offset and perturbations, from env arguments.
+"""What each episode is: reference, start offset and perturbations, from the env's config.
 
-Shared by the single and the vector environment, so that both interpret their arguments
-and ``reset`` options identically and draw from the robot's generator in the same order.
+Shared by the single and the vector environment, so that both interpret their
+:class:`~annav_gym.envs.config.TrackingConfig` and ``reset`` options identically and draw
+from the robot's generator in the same order.
 """
 
 from __future__ import annotations
@@ -11,7 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from annav_gym.envs.randomization import RandomizationConfig, sample_episode
+from annav_gym.envs.config import TrackingConfig
+from annav_gym.envs.events import validate_perturbations
+from annav_gym.envs.randomization import sample_episode
 from annav_gym.perturbations import Perturbations
 from annav_gym.trajectories import Trajectory, make_trajectory
 
@@ -22,7 +25,7 @@ def as_trajectory(trajectory: str | Trajectory, kwargs: dict[str, Any] | None = 
     """A trajectory object from a family name (+ kwargs) or any object with ``sample``."""
     if isinstance(trajectory, str):
         return make_trajectory(trajectory, **(kwargs or {}))
-    if not hasattr(trajectory, "sample"):
+    if not callable(getattr(trajectory, "sample", None)):
         raise ValueError(
             f"trajectory must be a name or an object with sample(t), got {trajectory!r}"
         )
@@ -33,7 +36,10 @@ def as_offset(
     offset: Sequence[float] | np.ndarray, name: str = "initial_offset", nonnegative: bool = False
 ) -> np.ndarray:
     """``[dx m, dy m, dtheta rad]`` as a float array (``ValueError`` names the bad value)."""
-    q0 = np.asarray(offset, dtype=np.float64)
+    try:
+        q0 = np.asarray(offset, dtype=np.float64)
+    except (TypeError, ValueError):
+        q0 = np.zeros(0)
     if q0.shape != (3,) or not np.all(np.isfinite(q0)) or (nonnegative and np.any(q0 < 0)):
         kind = "non-negative" if nonnegative else "finite"
         raise ValueError(
@@ -43,58 +49,52 @@ def as_offset(
 
 
 class EpisodeSource:
-    """Draws one robot's episode from the env arguments, ``reset`` options and its rng.
+    """Draws one robot's episode from the env's config, ``reset`` options and its rng.
 
     Args:
-        trajectory: Family name or trajectory object.
-        trajectory_kwargs: Family parameters.
-        perturbations: Perturbations of every episode (unless randomised).
-        initial_offset: Start offset in the reference's start frame.
-        initial_offset_jitter: Half-widths of a uniform random addition to the offset.
-        randomize: Draw a new reference, offset and perturbations every episode.
-        randomization: Ranges for ``randomize``.
+        config: The environment's configuration.
     """
 
-    def __init__(
-        self,
-        trajectory: str | Trajectory = "figure_eight",
-        trajectory_kwargs: dict[str, Any] | None = None,
-        perturbations: Perturbations | None = None,
-        initial_offset: Sequence[float] = (0.0, 0.0, 0.0),
-        initial_offset_jitter: Sequence[float] = (0.0, 0.0, 0.0),
-        randomize: bool = False,
-        randomization: RandomizationConfig | None = None,
-    ) -> None:
-        self.trajectory = as_trajectory(trajectory, trajectory_kwargs)
-        if perturbations is not None and not isinstance(perturbations, Perturbations):
-            raise ValueError(f"perturbations must be a Perturbations, got {perturbations!r}")
-        self.perturbations = perturbations or Perturbations()
-        self.initial_offset = as_offset(initial_offset)
-        self.jitter = as_offset(initial_offset_jitter, "initial_offset_jitter", True)
-        self.randomize = bool(randomize)
-        self.randomization = randomization or RandomizationConfig()
+    def __init__(self, config: TrackingConfig) -> None:
+        self.config = config
+        self.nominal = config.nominal
+        self.trajectory = config.make_trajectory()
+        self.perturbations = config.perturbations
+        self.initial_offset = np.array(config.initial_offset)
+        self.jitter = np.array(config.initial_offset_jitter)
+        self.randomize = config.randomize
+        self.randomization = config.randomization
 
     def draw(
         self, rng: np.random.Generator, options: dict[str, Any] | None
     ) -> tuple[Trajectory, np.ndarray, Perturbations]:
-        """(trajectory, offset, perturbations) of the next episode."""
+        """(trajectory, offset, perturbations) of the next episode.
+
+        Raises:
+            ValueError: An unknown or invalid option, e.g. perturbations impossible for
+                the nominal robot (checked before anything is drawn from ``rng``).
+        """
         options = dict(options or {})
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(
                 f"unknown reset options {sorted(unknown)}; allowed: {list(RESET_OPTIONS)}"
             )
+        given: dict[str, Any] = {}
+        if "trajectory" in options:
+            given["trajectory"] = as_trajectory(options["trajectory"])
+        if "initial_offset" in options:
+            given["initial_offset"] = as_offset(options["initial_offset"])
+        if "perturbations" in options:
+            given["perturbations"] = validate_perturbations(
+                options["perturbations"], self.nominal, "options['perturbations']"
+            )
         trajectory, offset, perturbations = self.trajectory, self.initial_offset, self.perturbations
         if self.randomize:
             trajectory, offset, perturbations = sample_episode(rng, self.randomization)
         elif self.jitter.any():
             offset = offset + rng.uniform(-self.jitter, self.jitter)
-        if "trajectory" in options:
-            trajectory = as_trajectory(options["trajectory"])
-        if "initial_offset" in options:
-            offset = as_offset(options["initial_offset"])
-        if "perturbations" in options:
-            perturbations = options["perturbations"]
-            if not isinstance(perturbations, Perturbations):
-                raise ValueError(f"perturbations must be a Perturbations, got {perturbations!r}")
+        trajectory = given.get("trajectory", trajectory)
+        offset = given.get("initial_offset", offset)
+        perturbations = given.get("perturbations", perturbations)
         return trajectory, offset, perturbations

@@ -39,7 +39,7 @@ class Renderer:
 
     def _frame(self, env: Any) -> None:
         n = int(60.0 / env.control_dt)
-        pts = env.task.references[0].ensure(n)[:n, :2]
+        pts = env.task.references[0].rows(0, n)[:, :2]
         lo, hi = pts.min(axis=0) - 0.8, pts.max(axis=0) + 0.8
         self.scale = (_SIZE_PX - 20) / float(max(hi - lo))
         self.centre = 0.5 * (lo + hi)
@@ -64,7 +64,7 @@ class Renderer:
         for wall in env.world.walls:
             pg.draw.line(surf, _ROBOT, self._px(wall.a), self._px(wall.b), 3)
         if len(env.trail) > 1:
-            pg.draw.lines(surf, _TRAIL, False, [self._px(p) for p in env.trail[-3000:]], 2)
+            pg.draw.lines(surf, _TRAIL, False, [self._px(p) for p in env.trail], 2)
         x, y, th = env.kin[0, :3]
         c = env.world.params[0].chassis
         cs, sn = math.cos(th), math.sin(th)
@@ -79,7 +79,7 @@ class Renderer:
             self._px(np.array([x + cs * hl, y + sn * hl])),
             3,
         )
-        ref = env.task.table[0, env.step_count]
+        ref = env.task.window.current(0)
         pg.draw.circle(surf, _REF, self._px(ref[:2]), 5)
         if self.mode == "human":
             self.screen.blit(surf, (0, 0))

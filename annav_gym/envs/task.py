@@ -1,4 +1,4 @@
-"""The tracking task: reference table, observation, reward terms and termination.
+"""The tracking task: observation, reward terms and termination.
 
 The task is batched like the physics (N robots, one numba kernel), so the single
 environment and a vector environment share one implementation. It reads the true
@@ -17,7 +17,24 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from annav_gym.trajectories import Trajectory, as_array
+from annav_gym.envs.layout import (
+    CURRENT,
+    E_P,
+    ETA,
+    ETA_R,
+    LOST,
+    N_OUT,
+    OMEGA,
+    OUT_GROUPS,
+    POSE,
+    REF_POSE,
+    REWARD,
+    SLIP,
+    TERMS,
+    VOLTS,
+)
+from annav_gym.envs.reference import ReferenceTable, ReferenceWindow
+from annav_gym.trajectories import Trajectory
 
 
 @dataclass(frozen=True)
@@ -143,22 +160,6 @@ CONST_FIELDS = (
     "preview_points",
 )
 C = {name: k for k, name in enumerate(CONST_FIELDS)}
-OUT_SLICES = {
-    "e_p": (0, 3),
-    "reward_terms": (3, 7),
-    "reward": (7, 8),
-    "lost": (8, 9),
-    "pose": (9, 12),
-    "reference_pose": (12, 15),
-    "eta": (15, 17),
-    "eta_r": (17, 19),
-    "wheel_slip_mps": (19, 22),
-    "wheel_speeds_radps": (22, 24),
-    "motor_currents_a": (24, 26),
-    "applied_voltage_v": (26, 28),
-}
-"""Layout of the kernel's per-robot output row (true quantities, SI units)."""
-N_OUT = 28
 
 
 @numba.njit(cache=True)
@@ -184,11 +185,11 @@ def observe(
         u_now: (N, 2) command applied this step [V].
         u_prev: (N, 2) command applied the step before [V].
         table: (N, T, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants.
-        idx: (N,) current row of each robot.
+        idx: (N,) current row of each robot (rows ``idx .. idx + span`` are read).
         const: (N, len(CONST_FIELDS)) per-robot constants.
         bound: (D,) symmetric observation bounds.
         obs: (N, D) float32 output.
-        out: (N, N_OUT) output, see OUT_SLICES.
+        out: (N, N_OUT) output, see :class:`~annav_gym.envs.layout.Out`.
     """
     for i in range(kin.shape[0]):
         k = const[i]
@@ -230,60 +231,29 @@ def observe(
         d_l = (u_now[i, 0] - u_prev[i, 0]) / (2 * v_max)
         d_r = (u_now[i, 1] - u_prev[i, 1]) / (2 * v_max)
         smooth = -0.5 * (d_l * d_l + d_r * d_r)
-        o[0], o[1], o[2] = e_x, e_y, e_th
-        o[3], o[4], o[5], o[6] = position, heading, effort, smooth
-        o[7] = k[5] * position + k[6] * heading + k[7] * effort + k[8] * smooth
-        o[8] = 1.0 if dist2 > k[10] * k[10] else 0.0
+        o[E_P], o[E_P + 1], o[E_P + 2] = e_x, e_y, e_th
+        o[TERMS], o[TERMS + 1], o[TERMS + 2], o[TERMS + 3] = position, heading, effort, smooth
+        o[REWARD] = k[5] * position + k[6] * heading + k[7] * effort + k[8] * smooth
+        o[LOST] = 1.0 if dist2 > k[10] * k[10] else 0.0
         # true quantities for info
-        o[9], o[10], o[11] = x, y, th
-        o[12], o[13], o[14] = ref[0], ref[1], ref[2]
+        o[POSE], o[POSE + 1], o[POSE + 2] = x, y, th
+        o[REF_POSE], o[REF_POSE + 1], o[REF_POSE + 2] = ref[0], ref[1], ref[2]
         v, w = kin[i, 3], kin[i, 5]
-        o[15], o[16], o[17], o[18] = v, w, ref[3], ref[4]
+        o[ETA], o[ETA + 1], o[ETA_R], o[ETA_R + 1] = v, w, ref[3], ref[4]
         half = 0.5 * k[4]
-        o[19] = k[3] * wheel[i, 0] - (v - w * half)
-        o[20] = k[3] * wheel[i, 1] - (v + w * half)
-        o[21] = kin[i, 4]
-        o[22], o[23], o[24], o[25] = wheel[i, 0], wheel[i, 1], wheel[i, 2], wheel[i, 3]
-        o[26], o[27] = u_now[i, 0], u_now[i, 1]
-
-
-class ReferenceTable:
-    """A trajectory sampled analytically at the control instants ``k * dt``, grown on demand.
-
-    Args:
-        trajectory: Any :class:`~annav_gym.trajectories.Trajectory`.
-        dt: Control period [s].
-        chunk: Rows sampled at a time.
-    """
-
-    def __init__(self, trajectory: Trajectory, dt: float, chunk: int = 1024) -> None:
-        self.trajectory = trajectory
-        self.dt = dt
-        self.chunk = chunk
-        self.rows = np.empty((0, 7))
-        self.ensure(chunk)
-
-    def ensure(self, n_rows: int) -> np.ndarray:
-        """Make sure rows ``0 .. n_rows - 1`` exist; returns all rows (T, 7)."""
-        if n_rows > self.rows.shape[0]:
-            start = self.rows.shape[0]
-            stop = max(n_rows, start + self.chunk)
-            t = np.arange(start, stop) * self.dt
-            new = as_array(self.trajectory.sample(t))
-            if not np.all(np.isfinite(new)) or np.any(new[:, 3] <= 0):
-                raise ValueError(
-                    f"trajectory {self.trajectory!r} returned non-finite values "
-                    "or a non-positive reference speed v_r (must be > 0)"
-                )
-            self.rows = np.concatenate([self.rows, new])
-        return self.rows
+        o[SLIP] = k[3] * wheel[i, 0] - (v - w * half)
+        o[SLIP + 1] = k[3] * wheel[i, 1] - (v + w * half)
+        o[SLIP + 2] = kin[i, 4]
+        o[OMEGA], o[OMEGA + 1] = wheel[i, 0], wheel[i, 1]
+        o[CURRENT], o[CURRENT + 1] = wheel[i, 2], wheel[i, 3]
+        o[VOLTS], o[VOLTS + 1] = u_now[i, 0], u_now[i, 1]
 
 
 class TrackingTask:
     """Owns the references, observation layout, reward and termination of N robots.
 
-    The references of all robots are packed into one ``(N, T, 7)`` table for the kernel;
-    it grows (for every robot) when an episode outlives it.
+    The references of all robots are packed into one bounded ``(N, W, 7)`` window table
+    for the kernel (:class:`~annav_gym.envs.reference.ReferenceWindow`).
 
     Args:
         n: Number of robots.
@@ -314,8 +284,7 @@ class TrackingTask:
                w.position, w.heading, w.effort, w.smoothness, w.position_scale_m,
                config.lost_distance_m, self.stride, config.preview_points]  # fmt: skip
         self.const = np.tile(np.array(row), (n, 1))
-        self.references: list[ReferenceTable | None] = [None] * n
-        self.table = np.zeros((n, 0, 7))
+        self.window = ReferenceWindow(n, control_dt, self.span)
         self.step_index = np.zeros(n, dtype=np.int64)
         self.out = np.zeros((n, N_OUT))
 
@@ -324,30 +293,25 @@ class TrackingTask:
         """Length of the observation vector."""
         return len(self.fields)
 
-    def _grow(self, n_rows: int) -> None:
-        """Give the packed table at least ``n_rows`` rows per robot."""
-        n_rows = max(n_rows, 2 * self.table.shape[1], 1024 + self.span + 1)
-        table = np.zeros((self.n, n_rows, 7))
-        for i, ref in enumerate(self.references):
-            if ref is not None:
-                table[i] = ref.ensure(n_rows)[:n_rows]
-        self.table = table
+    @property
+    def references(self) -> list[ReferenceTable | None]:
+        """Each robot's sampled reference (robots on one trajectory object share one)."""
+        return self.window.references
+
+    @property
+    def table(self) -> np.ndarray:
+        """(N, W, 7) window of reference rows the kernel reads (see ``ReferenceWindow``)."""
+        return self.window.table
 
     def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
-        """Robot ``i`` follows ``trajectory`` from control step 0 (at its reset).
-
-        Robots (or episodes) that follow the same trajectory object share its sampled rows.
-        """
-        ref = next((r for r in self.references if r is not None and r.trajectory is trajectory),
-                   None)  # fmt: skip
-        if ref is None:
-            ref = ReferenceTable(trajectory, self.control_dt)
-        self.references[i] = ref
-        if self.table.shape[1] == 0:
-            self._grow(0)
-        rows = self.table.shape[1]
-        self.table[i] = ref.ensure(rows)[:rows]
+        """Robot ``i`` follows ``trajectory`` from control step 0 (at its reset)."""
+        self.window.set_trajectory(i, trajectory)
         self.step_index[i] = 0
+
+    def advance(self) -> None:
+        """Every robot's clock moves on by one control step."""
+        self.step_index += 1
+        self.window.advance()
 
     def set_true_geometry(self, i: int, radius_m: float, track_m: float) -> None:
         """Robot ``i``'s true wheel radius and track (slip in ``info``; encoders keep nominal)."""
@@ -358,8 +322,9 @@ class TrackingTask:
         """Start pose of robot ``i``: its reference start plus ``offset = [dx, dy, dtheta]``.
 
         The offset is expressed in the reference's start frame (x along its heading).
+        Call right after :meth:`set_trajectory` (the current row is step 0).
         """
-        x, y, th = self.table[i, 0, :3]
+        x, y, th = self.window.current(i)[:3]
         c, s = math.cos(th), math.sin(th)
         return np.array([x + c * offset[0] - s * offset[1], y + s * offset[0] + c * offset[1],
                          th + offset[2]])  # fmt: skip
@@ -371,7 +336,6 @@ class TrackingTask:
         noise: np.ndarray,
         u_now: np.ndarray,
         u_prev: np.ndarray,
-        max_step: int,
     ) -> np.ndarray:
         """Observations (N, D) at the robots' current steps (also fills :attr:`out`).
 
@@ -381,37 +345,25 @@ class TrackingTask:
             noise: (N, 5) sensor noise.
             u_now: (N, 2) command applied this step [V].
             u_prev: (N, 2) the command before.
-            max_step: The largest entry of :attr:`step_index` (the caller tracks it).
         """
-        if max_step + self.span >= self.table.shape[1]:
-            self._grow(max_step + self.span + 1)
+        window = self.window
+        window.ensure()
         obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
-        observe(
-            kin,
-            wheel,
-            noise,
-            u_now,
-            u_prev,
-            self.table,
-            self.step_index,
-            self.const,
-            self.bound,
-            obs,
-            self.out,
-        )
+        observe(kin, wheel, noise, u_now, u_prev, window.table, window.row, self.const,
+                self.bound, obs, self.out)  # fmt: skip
         return obs
 
     @property
     def err(self) -> np.ndarray:
         """(N, 3) true tracking error [e_x m, e_y m, e_theta rad] of the last observation."""
-        return self.out[:, 0:3]
+        return self.out[:, OUT_GROUPS["e_p"]]
 
     @property
     def reward(self) -> np.ndarray:
         """(N,) weighted sum of the current reward terms."""
-        return self.out[:, 7]
+        return self.out[:, REWARD]
 
     @property
     def lost(self) -> np.ndarray:
         """(N,) bool: true position error beyond ``lost_distance_m``."""
-        return self.out[:, 8] > 0.0
+        return self.out[:, LOST] > 0.0

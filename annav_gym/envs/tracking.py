@@ -2,21 +2,21 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections import deque
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
+from annav_gym.envs.config import TrackingConfig, resolve_config
 from annav_gym.envs.core import TrackingCore, validate_actions
 from annav_gym.envs.episodes import EpisodeSource
-from annav_gym.envs.randomization import RandomizationConfig
-from annav_gym.envs.task import TaskConfig
-from annav_gym.params import RobotParams, make_robot
-from annav_gym.perturbations import Perturbations
-from annav_gym.physics import Wall
-from annav_gym.trajectories import Trajectory
+from annav_gym.envs.layout import REWARD
+
+TRAIL_POINTS = 3000
+"""Trail positions kept for rendering (the last 60 s at 20 ms)."""
 
 
 def single_spaces(core: TrackingCore) -> tuple[spaces.Box, spaces.Box]:
@@ -43,8 +43,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ``Box(-V_max, V_max, (2,), float32)``: ``[U_l, U_r]`` motor voltages [V]
     (``V_max = 12`` V for the default robot). Values outside the box are clipped (the
-    supply saturates) and counted in ``info["clipped_actions"]``; NaN/inf or a wrong
-    shape raises ``ValueError``.
+    supply saturates) and counted in ``info["clipped_actions"]``; NaN/inf, a wrong
+    shape or a dtype that is not real numeric (strings, complex, bool, objects) raises
+    ``ValueError``.
 
     ## Observation Space
 
@@ -96,60 +97,61 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Arguments
 
-    ``gymnasium.make("annav/Tracking-v0", trajectory="figure_eight",
-    trajectory_kwargs=None, robot="pioneer_like", perturbations=None,
-    initial_offset=(0.0, 0.0, 0.0), initial_offset_jitter=(0.0, 0.0, 0.0), control_dt=0.02,
-    physics_dt=0.01, task=None, walls=(), randomize=False, randomization=None,
-    render_mode=None)``. ``trajectory`` is
+    ``gymnasium.make("annav/Tracking-v0", config=None, render_mode=None, **kwargs)``.
+    ``config`` is a :class:`~annav_gym.envs.TrackingConfig`, the one description of the
+    environment (default ``TrackingConfig()``); ``kwargs`` are its field names and override
+    its fields: ``trajectory="figure_eight", trajectory_kwargs={},
+    robot="pioneer_like", perturbations=Perturbations(), initial_offset=(0.0, 0.0, 0.0),
+    initial_offset_jitter=(0.0, 0.0, 0.0), control_dt=0.02, physics_dt=0.01,
+    task=TaskConfig(), walls=(), randomize=False, randomization=RandomizationConfig()``
+    (an unknown name is a ``ValueError`` listing the fields). ``trajectory`` is
     a name from :data:`annav_gym.trajectories.TRAJECTORIES` or any object with
     ``sample(t) -> ReferenceSample``; ``robot`` a preset name or :class:`RobotParams`
     (the nominal robot: what the encoders and controllers assume);
-    ``perturbations`` a :class:`Perturbations`; ``control_dt`` must be an integer multiple
-    of ``physics_dt``; ``initial_offset_jitter`` adds a uniform random
-    ``[-j, j]`` to the offset at every reset (from ``np_random``).
+    ``perturbations`` a :class:`Perturbations` whose parameter sets must all be valid
+    robots (checked here, and at ``reset`` for ``options["perturbations"]``);
+    ``control_dt`` must be an integer multiple of ``physics_dt``;
+    ``initial_offset_jitter`` adds a uniform random ``[-j, j]`` to the offset at every
+    reset (from ``np_random``). ``annav/TrackingRandom-v0`` sets ``randomize=True`` over
+    the given config. The config is kept as ``env.unwrapped.config``.
 
     ## Version History
 
-    * v0: Initial version.
+    * v0: Initial version. Later, with behaviour unchanged (same ids, bitwise the same
+      episodes): the ``config`` argument; actions of a non-real dtype, impossible
+      parameter changes (at construction/reset instead of mid-episode) and ``step`` after
+      a failed reset are refused; memory stays bounded in episodes of any length.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
     def __init__(
         self,
-        trajectory: str | Trajectory = "figure_eight",
-        trajectory_kwargs: dict[str, Any] | None = None,
-        robot: str | RobotParams = "pioneer_like",
-        perturbations: Perturbations | None = None,
-        initial_offset: Sequence[float] = (0.0, 0.0, 0.0),
-        initial_offset_jitter: Sequence[float] = (0.0, 0.0, 0.0),
-        control_dt: float = 0.02,
-        physics_dt: float = 0.01,
-        task: TaskConfig | None = None,
-        walls: Sequence[Wall] = (),
-        randomize: bool = False,
-        randomization: RandomizationConfig | None = None,
+        config: TrackingConfig | None = None,
+        *,
         render_mode: str | None = None,
+        **kwargs: Any,
     ) -> None:
-        self.nominal = make_robot(robot)
-        self.episodes = EpisodeSource(trajectory, trajectory_kwargs, perturbations,
-                                      initial_offset, initial_offset_jitter, randomize,
-                                      randomization)  # fmt: skip
+        self.config = resolve_config(config, kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']} "
                 f"or None, got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self.core = TrackingCore(
-            1, self.nominal, task or TaskConfig(), control_dt, physics_dt, walls
-        )
-        self.control_dt, self.physics_dt = self.core.control_dt, float(physics_dt)
+        self.episodes = EpisodeSource(self.config)
+        self.nominal = self.episodes.nominal
+        cfg = self.config
+        self.core = TrackingCore(1, self.nominal, cfg.task, cfg.control_dt, cfg.physics_dt,
+                                 cfg.walls)  # fmt: skip
+        self.control_dt, self.physics_dt = self.core.control_dt, cfg.physics_dt
         self.v_max = self.core.v_max
         self.observation_space, self.action_space = single_spaces(self.core)
         self.obs_index = dict(self.core.task.index)
         self._renderer: Any = None
-        self.trail: list[tuple[float, float]] = []
+        self._needs_reset = True  # until a reset succeeded
+        # the last positions, for rendering only (bounded: episodes may be unbounded)
+        self.trail: deque[tuple[float, float]] = deque(maxlen=TRAIL_POINTS)
 
     @property
     def step_count(self) -> int:
@@ -177,17 +179,26 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode (see the class docstring, *Starting State*)."""
         super().reset(seed=seed)
+        self._needs_reset = True  # stays so if anything below raises
         trajectory, offset, perturbations = self.episodes.draw(self.np_random, options)
         self.core.reset_robot(0, trajectory, offset, perturbations, self.np_random)
         obs = self.core.observe()[0]
-        self.trail = []
+        self.trail.clear()
         info = self._info(0)
+        self._needs_reset = False
         if self.render_mode == "human":
             self.render()
         return obs, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Apply ``[U_l, U_r]`` [V] for one control period."""
+        """Apply ``[U_l, U_r]`` [V] for one control period.
+
+        Raises:
+            ResetNeeded: Before the first successful ``reset`` (or after a failed one).
+            ValueError: A bad action (see *Action Space*).
+        """
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step() (the last reset failed or none ran)")
         u, n_clipped, clipped = validate_actions(action, 1, self.v_max)
         self.core.step(u, n_clipped, clipped)
         obs = self.core.observe()[0]
@@ -195,12 +206,13 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         terminated = info["lost"] or info["collided"]
         if self.render_mode == "human":
             self.render()
-        return obs, float(self.core.task.out[0, 7]), terminated, False, info
+        return obs, float(self.core.task.out[0, REWARD]), terminated, False, info
 
     def _info(self, clipped: int) -> dict[str, Any]:
         info = self.core.info(0, clipped)
-        pose = info["pose"]
-        self.trail.append((pose[0], pose[1]))
+        if self.render_mode is not None:
+            pose = info["pose"]
+            self.trail.append((pose[0], pose[1]))
         return info
 
     @property

@@ -28,15 +28,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from annav_gym import EPISODE_STEPS
+from annav_gym.envs.config import TrackingConfig, resolve_config
 from annav_gym.envs.core import TrackingCore, validate_actions
 from annav_gym.envs.episodes import EpisodeSource
-from annav_gym.envs.randomization import RandomizationConfig
-from annav_gym.envs.task import TaskConfig
 from annav_gym.envs.tracking import single_spaces
-from annav_gym.params import RobotParams, make_robot
-from annav_gym.perturbations import Perturbations
-from annav_gym.physics import Wall
-from annav_gym.trajectories import Trajectory
 
 
 class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
@@ -46,10 +41,11 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         num_envs: Number of robots.
         max_episode_steps: Truncation horizon of every episode (control steps).
         autoreset_mode: ``AutoresetMode.NEXT_STEP`` or ``AutoresetMode.SAME_STEP``.
-        trajectory, trajectory_kwargs, robot, perturbations, initial_offset,
-        initial_offset_jitter, control_dt, physics_dt, task, walls, randomize,
-        randomization: As for :class:`~annav_gym.envs.TrackingEnv` (shared by all robots;
-            randomised episodes differ per robot).
+        config: The environment (:class:`~annav_gym.envs.TrackingConfig`, shared by all
+            robots; randomised episodes differ per robot). Kept as :attr:`config`.
+        render_mode: Must be ``None`` (render a single env instead).
+        **kwargs: :class:`~annav_gym.envs.TrackingConfig` fields overriding ``config``'s,
+            as for :class:`~annav_gym.envs.TrackingEnv`.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -59,19 +55,10 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         num_envs: int = 1,
         max_episode_steps: int | None = EPISODE_STEPS,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
-        trajectory: str | Trajectory = "figure_eight",
-        trajectory_kwargs: dict[str, Any] | None = None,
-        robot: str | RobotParams = "pioneer_like",
-        perturbations: Perturbations | None = None,
-        initial_offset: Sequence[float] = (0.0, 0.0, 0.0),
-        initial_offset_jitter: Sequence[float] = (0.0, 0.0, 0.0),
-        control_dt: float = 0.02,
-        physics_dt: float = 0.01,
-        task: TaskConfig | None = None,
-        walls: Sequence[Wall] = (),
-        randomize: bool = False,
-        randomization: RandomizationConfig | None = None,
+        config: TrackingConfig | None = None,
+        *,
         render_mode: str | None = None,
+        **kwargs: Any,
     ) -> None:
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
@@ -86,13 +73,11 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
-        self.nominal = make_robot(robot)
-        self.episodes = EpisodeSource(trajectory, trajectory_kwargs, perturbations,
-                                      initial_offset, initial_offset_jitter, randomize,
-                                      randomization)  # fmt: skip
-        self.core = TrackingCore(
-            self.num_envs, self.nominal, task or TaskConfig(), control_dt, physics_dt, walls
-        )
+        self.config = cfg = resolve_config(config, kwargs)
+        self.episodes = EpisodeSource(cfg)
+        self.nominal = self.episodes.nominal
+        self.core = TrackingCore(self.num_envs, self.nominal, cfg.task, cfg.control_dt,
+                                 cfg.physics_dt, cfg.walls)  # fmt: skip
         self.control_dt, self.v_max = self.core.control_dt, self.core.v_max
         self.single_observation_space, self.single_action_space = single_spaces(self.core)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -143,9 +128,10 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         if self._needs_reset and not mask.all():
             raise ValueError("the first reset must reset every robot (no reset_mask)")
         rows = np.flatnonzero(mask)
-        self._needs_reset = False
+        self._needs_reset = True  # stays so if a robot's reset raises (full reset needed)
         for i in rows:
             self._reset_robot(int(i), seeds[i], options)
+        self._needs_reset = False
         self._autoreset[rows] = False
         obs = self.core.observe(None if mask.all() else rows.tolist())
         return obs, self.core.info_batch(self._no_clip)
@@ -155,7 +141,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Apply (N, 2) voltages [V] for one control period."""
         if self._needs_reset:
-            raise ResetNeeded("call reset() before step()")
+            raise ResetNeeded("call reset() before step() (the last reset failed or none ran)")
         u, n_clipped, clipped = validate_actions(actions, self.num_envs, self.v_max)
         self.core.step(u, n_clipped, clipped)
         restart = (

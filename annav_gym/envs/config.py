@@ -1,0 +1,229 @@
+"""``TrackingConfig``: the one frozen description of a tracking environment.
+
+Everything that defines an episode distribution of ``annav/Tracking-v0`` (reference,
+robot, perturbations, start offset, timing, task, walls, randomisation) is one validated
+value. :class:`~annav_gym.envs.TrackingEnv` and
+:class:`~annav_gym.vector.TrackingVectorEnv` take it (``config=``) and keyword arguments
+with the field names, which override the config's fields (:func:`resolve_config`)::
+
+    cfg = TrackingConfig(trajectory="circle", trajectory_kwargs={"radius": 1.5})
+    env = gymnasium.make("annav/Tracking-v0", config=cfg, robot="small_lab_robot")
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from annav_gym.envs.events import validate_perturbations
+from annav_gym.envs.randomization import RandomizationConfig
+from annav_gym.envs.task import TaskConfig
+from annav_gym.params import RobotParams, make_robot
+from annav_gym.perturbations import ParameterOffsets, Perturbations
+from annav_gym.physics import Wall, validate_substeps
+from annav_gym.trajectories import Trajectory, make_trajectory
+
+
+class FrozenMap(Mapping[str, Any]):
+    """A read-only, picklable copy of a ``str``-keyed mapping (hashable if its values are)."""
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[str, Any] | None = None) -> None:
+        object.__setattr__(self, "_data", dict(data or {}))
+
+    def __getitem__(self, key: str) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __hash__(self) -> int:
+        return hash(tuple(sorted(self._data.items())))
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Mapping) and dict(self._data) == dict(other)
+
+    def __repr__(self) -> str:
+        return repr(self._data)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("FrozenMap is read-only")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (FrozenMap, (self._data,))
+
+
+def _offset(value: Any, name: str, nonnegative: bool = False) -> tuple[float, float, float]:
+    try:
+        q = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        q = np.zeros(0)
+    if (q.shape != (3,) or not np.all(np.isfinite(q)) or (nonnegative and np.any(q < 0))
+            or isinstance(value, (str, bytes))):  # fmt: skip
+        kind = "non-negative" if nonnegative else "finite"
+        raise ValueError(
+            f"TrackingConfig.{name} must be 3 {kind} numbers [dx m, dy m, dtheta rad], "
+            f"got {value!r}"
+        )
+    return (float(q[0]), float(q[1]), float(q[2]))
+
+
+@dataclass(frozen=True)
+class TrackingConfig:
+    """Everything that defines a tracking environment (validated at construction).
+
+    ``None`` for ``trajectory_kwargs``, ``perturbations``, ``task`` or ``randomization``
+    means the default (as the keyword arguments of v0 allowed).
+
+    Attributes:
+        trajectory: A family name of :data:`annav_gym.trajectories.TRAJECTORIES` or any
+            object with ``sample(t) -> ReferenceSample``.
+        trajectory_kwargs: Parameters of the named family (a misspelt one is an error;
+            only with a family name). Stored as a read-only copy.
+        robot: A preset name of :data:`annav_gym.params.PRESETS` or :class:`RobotParams`:
+            the nominal robot (what the encoders and controllers assume).
+        perturbations: What every (non-randomised) episode does to the robot; every
+            parameter set it asks for must be a valid robot.
+        initial_offset: Start offset ``[dx m, dy m, dtheta rad]`` in the reference's start
+            frame.
+        initial_offset_jitter: Half-widths ``[m, m, rad]`` of a uniform random addition
+            to the offset at every reset (from the env's ``np_random``).
+        control_dt: Control period [s].
+        physics_dt: Physics step [s]; ``control_dt`` must be an integer multiple.
+        task: Observation, reward and termination settings.
+        walls: Static wall segments shared by all robots.
+        randomize: Draw a new reference, offset and perturbations at every reset.
+        randomization: Ranges of ``randomize`` (their extremes must be valid robots).
+    """
+
+    trajectory: str | Trajectory = "figure_eight"
+    trajectory_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    robot: str | RobotParams = "pioneer_like"
+    perturbations: Perturbations = field(default_factory=Perturbations)
+    initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_offset_jitter: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    control_dt: float = 0.02
+    physics_dt: float = 0.01
+    task: TaskConfig = field(default_factory=TaskConfig)
+    walls: tuple[Wall, ...] = ()
+    randomize: bool = False
+    randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
+
+    def __post_init__(self) -> None:
+        def put(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)
+
+        for name, default in (("trajectory_kwargs", FrozenMap), ("perturbations", Perturbations),
+                              ("task", TaskConfig), ("randomization", RandomizationConfig)):
+            if getattr(self, name) is None:
+                put(name, default())  # fmt: skip
+        kwargs = self.trajectory_kwargs
+        if not isinstance(kwargs, Mapping) or not all(isinstance(k, str) for k in kwargs):
+            raise ValueError(
+                f"TrackingConfig.trajectory_kwargs must be a mapping of parameter names, "
+                f"got {kwargs!r}"
+            )
+        put("trajectory_kwargs", FrozenMap(kwargs))
+        self.make_trajectory()  # validates the name, the kwargs and the object
+        nominal = self.nominal  # validates robot
+        validate_perturbations(self.perturbations, nominal, "TrackingConfig.perturbations")
+        put("initial_offset", _offset(self.initial_offset, "initial_offset"))
+        put("initial_offset_jitter", _offset(self.initial_offset_jitter,
+                                             "initial_offset_jitter", True))  # fmt: skip
+        for name in ("control_dt", "physics_dt"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+                raise ValueError(f"TrackingConfig.{name} must be a time in s, got {value!r}")
+            put(name, float(value))
+        validate_substeps(self.control_dt, self.physics_dt)
+        if not isinstance(self.task, TaskConfig):
+            raise ValueError(f"TrackingConfig.task must be a TaskConfig, got {self.task!r}")
+        walls = self.walls
+        if isinstance(walls, (str, bytes, Wall)) or not isinstance(walls, Sequence):
+            raise ValueError(f"TrackingConfig.walls must be a sequence of Wall, got {walls!r}")
+        if not all(isinstance(w, Wall) for w in walls):
+            raise ValueError(f"TrackingConfig.walls must be a sequence of Wall, got {walls!r}")
+        put("walls", tuple(walls))
+        if not isinstance(self.randomize, (bool, np.bool_)):
+            raise ValueError(f"TrackingConfig.randomize must be a bool, got {self.randomize!r}")
+        put("randomize", bool(self.randomize))
+        if not isinstance(self.randomization, RandomizationConfig):
+            raise ValueError(
+                "TrackingConfig.randomization must be a RandomizationConfig, "
+                f"got {self.randomization!r}"
+            )
+        if self.randomize:
+            _check_randomization(self.randomization, nominal)
+
+    @property
+    def nominal(self) -> RobotParams:
+        """The nominal robot (``robot`` resolved)."""
+        return make_robot(self.robot)
+
+    def make_trajectory(self) -> Trajectory:
+        """The reference of the (non-randomised) episodes."""
+        trajectory, kwargs = self.trajectory, dict(self.trajectory_kwargs)
+        if isinstance(trajectory, str):
+            return make_trajectory(trajectory, **kwargs)
+        if not callable(getattr(trajectory, "sample", None)):
+            raise ValueError(
+                "TrackingConfig.trajectory must be a family name or an object with "
+                f"sample(t), got {trajectory!r}"
+            )
+        if kwargs:
+            raise ValueError(
+                f"TrackingConfig.trajectory_kwargs {kwargs!r} apply to a family name only, "
+                f"not to the trajectory object {trajectory!r}"
+            )
+        return trajectory
+
+
+def _check_randomization(cfg: RandomizationConfig, nominal: RobotParams) -> None:
+    """The extreme robots of ``cfg``'s ranges must be valid for ``nominal``."""
+    ranges = {
+        "payload_kg": cfg.payload_kg,
+        "resistance_scale": cfg.resistance_scale,
+        "torque_constant_scale": cfg.torque_constant_scale,
+        "friction_scale": cfg.friction_scale,
+        "wheel_radius_scale": cfg.wheel_radius_scale,
+    }
+    for end in (0, 1):
+        try:
+            ParameterOffsets(**{k: v[end] for k, v in ranges.items()}).apply(nominal)
+        except ValueError as exc:
+            raise ValueError(
+                f"TrackingConfig.randomization {cfg!r} can draw a robot impossible for the "
+                f"nominal robot {nominal.name!r}: {exc}"
+            ) from None
+
+
+CONFIG_FIELDS = tuple(f.name for f in dataclasses.fields(TrackingConfig))
+"""Names of the :class:`TrackingConfig` fields (the envs' keyword arguments)."""
+
+
+def resolve_config(config: TrackingConfig | None, overrides: Mapping[str, Any]) -> TrackingConfig:
+    """``config`` (default: ``TrackingConfig()``) with the fields in ``overrides`` replaced.
+
+    Raises:
+        ValueError: ``config`` is not a TrackingConfig, an override is not a field name
+            (the message lists the fields), or a value is invalid.
+    """
+    if config is not None and not isinstance(config, TrackingConfig):
+        raise ValueError(f"config must be a TrackingConfig or None, got {config!r}")
+    unknown = sorted(set(overrides) - set(CONFIG_FIELDS))
+    if unknown:
+        raise ValueError(
+            f"unknown environment argument(s) {unknown}; the TrackingConfig fields are "
+            f"{list(CONFIG_FIELDS)}"
+        )
+    if config is None:
+        return TrackingConfig(**overrides)
+    return dataclasses.replace(config, **overrides) if overrides else config
