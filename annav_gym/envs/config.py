@@ -32,6 +32,7 @@ class FrozenMap(Mapping[str, Any]):
     """A read-only, picklable copy of a ``str``-keyed mapping (hashable if its values are)."""
 
     __slots__ = ("_data",)
+    _data: dict[str, Any]
 
     def __init__(self, data: Mapping[str, Any] | None = None) -> None:
         object.__setattr__(self, "_data", dict(data or {}))
@@ -121,10 +122,14 @@ class TrackingConfig:
         def put(name: str, value: Any) -> None:
             object.__setattr__(self, name, value)
 
-        for name, default in (("trajectory_kwargs", FrozenMap), ("perturbations", Perturbations),
-                              ("task", TaskConfig), ("randomization", RandomizationConfig)):
+        for name, default in (
+            ("trajectory_kwargs", FrozenMap),
+            ("perturbations", Perturbations),
+            ("task", TaskConfig),
+            ("randomization", RandomizationConfig),
+        ):
             if getattr(self, name) is None:
-                put(name, default())  # fmt: skip
+                put(name, default())
         kwargs = self.trajectory_kwargs
         if not isinstance(kwargs, Mapping) or not all(isinstance(k, str) for k in kwargs):
             raise ValueError(

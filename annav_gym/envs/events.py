@@ -46,8 +46,7 @@ def validate_perturbations(
             offsets.apply(nominal)
         except ValueError as exc:
             raise ValueError(
-                f"{where} = {offsets!r} is impossible for the nominal robot "
-                f"{nominal.name!r}: {exc}"
+                f"{where} = {offsets!r} is impossible for the nominal robot {nominal.name!r}: {exc}"
             ) from None
     return perturbations
 

@@ -54,6 +54,7 @@ class Out(IntEnum):
 N_OUT = len(Out)
 """Length of the output row."""
 
+
 def _cols(first: Out, last: Out) -> slice:
     return slice(int(first), int(last) + 1)
 

@@ -12,15 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from annav_gym.perturbations import ParameterOffsets, Perturbations, Push, SensorNoise
-from annav_gym.trajectories import (
-    Circle,
-    FigureEight,
-    Line,
-    RandomSmooth,
-    RoundedSquare,
-    Sinusoid,
-    Trajectory,
-)
+from annav_gym.trajectories import RANDOM_FAMILIES, Trajectory
 
 
 @dataclass(frozen=True)
@@ -82,35 +74,15 @@ def _uniform(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
 
 
 def sample_trajectory(rng: np.random.Generator, speed: float) -> Trajectory:
-    """A random reference family with random size at the given speed [m/s]."""
-    family = int(rng.integers(6))
+    """A random family of :data:`~annav_gym.trajectories.RANDOM_FAMILIES` at ``speed`` [m/s].
+
+    Draws the family (uniformly), a heading ~ U(-pi, pi) and then whatever the family's
+    ``random`` classmethod draws (its size), in that order.
+    """
+    families = tuple(RANDOM_FAMILIES.values())
+    family = families[int(rng.integers(len(families)))]
     heading = float(rng.uniform(-math.pi, math.pi))
-    if family == 0:
-        return Line(speed=speed, heading=heading)
-    if family == 1:
-        return Circle(
-            radius=_uniform(rng, (0.6, 3.0)),
-            speed=speed,
-            clockwise=bool(rng.integers(2)),
-            heading=heading,
-        )
-    if family == 2:
-        return FigureEight(size=_uniform(rng, (1.0, 3.0)), speed=speed, heading=heading)
-    if family == 3:
-        return Sinusoid(
-            amplitude=_uniform(rng, (0.2, 0.8)),
-            wavelength=_uniform(rng, (3.0, 8.0)),
-            speed=speed,
-            heading=heading,
-        )
-    if family == 4:
-        return RoundedSquare(
-            side=_uniform(rng, (1.5, 4.0)),
-            corner_radius=_uniform(rng, (0.3, 0.6)),
-            speed=speed,
-            heading=heading,
-        )
-    return RandomSmooth.from_rng(rng, speed=speed, heading=heading)
+    return family.random(rng, speed=speed, heading=heading)
 
 
 def sample_episode(

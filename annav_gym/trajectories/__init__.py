@@ -22,7 +22,10 @@ Planar curves are easiest written as a :class:`ParametricCurve` subclass: give t
 their derivatives and places the start of the curve at ``origin`` with heading ``heading``.
 
 The built-in families are registered in :data:`TRAJECTORIES` and built by name with
-:func:`make_trajectory`. Layout: ``base.py`` holds the sample, the protocol and
+:func:`make_trajectory`; those in :data:`RANDOM_FAMILIES` take part in episode
+randomisation (``annav/TrackingRandom-v0``), each drawing its own parameters with its
+``random(rng, speed, heading)`` classmethod. :func:`register_trajectory` adds a family.
+Layout: ``base.py`` holds the sample, the protocol and
 :class:`ParametricCurve`; ``families.py`` the built-in curves; everything public is
 re-exported here, so import from ``annav_gym.trajectories``.
 """
@@ -49,6 +52,7 @@ from annav_gym.trajectories.families import (
 )
 
 __all__ = [
+    "RANDOM_FAMILIES",
     "REFERENCE_COLUMNS",
     "TRAJECTORIES",
     "Circle",
@@ -62,6 +66,7 @@ __all__ = [
     "Trajectory",
     "as_array",
     "make_trajectory",
+    "register_trajectory",
 ]
 
 TRAJECTORIES: dict[str, type[ParametricCurve]] = {
@@ -72,6 +77,38 @@ TRAJECTORIES: dict[str, type[ParametricCurve]] = {
     "rounded_square": RoundedSquare,
     "random_smooth": RandomSmooth,
 }
+"""Family name -> class (:func:`make_trajectory` builds them by name)."""
+
+RANDOM_FAMILIES: dict[str, type[ParametricCurve]] = dict(TRAJECTORIES)
+"""The families randomised episodes draw from, uniformly, in this order (name -> class)."""
+
+
+def register_trajectory(
+    name: str, family: type[ParametricCurve], *, randomize: bool = False
+) -> None:
+    """Add a trajectory family under ``name`` (and to :data:`RANDOM_FAMILIES`).
+
+    Args:
+        name: The new family name (not yet registered).
+        family: A :class:`ParametricCurve` subclass; with ``randomize`` it must override
+            :meth:`ParametricCurve.random`.
+        randomize: Let randomised episodes (``annav/TrackingRandom-v0``) draw it too;
+            this changes which episodes every seed gives.
+
+    Raises:
+        ValueError: A taken or empty name, not a ParametricCurve subclass, or no
+            ``random`` with ``randomize``.
+    """
+    if not isinstance(name, str) or not name or name in TRAJECTORIES:
+        raise ValueError(f"trajectory name must be new and non-empty, got {name!r}; "
+                         f"taken: {', '.join(TRAJECTORIES)}")  # fmt: skip
+    if not (isinstance(family, type) and issubclass(family, ParametricCurve)):
+        raise ValueError(f"family must be a ParametricCurve subclass, got {family!r}")
+    if randomize and family.random.__func__ is ParametricCurve.random.__func__:  # type: ignore[attr-defined]
+        raise ValueError(f"{family.__name__} must define random(rng, speed, heading)")
+    TRAJECTORIES[name] = family
+    if randomize:
+        RANDOM_FAMILIES[name] = family
 
 
 def make_trajectory(name: str, **kwargs: Any) -> Trajectory:

@@ -135,6 +135,15 @@ class ParametricCurve:
     origin: tuple[float, float]
     heading: float
 
+    @classmethod
+    def random(cls, rng: np.random.Generator, speed: float, heading: float) -> ParametricCurve:
+        """A member of this family of random size, at ``speed`` [m/s] along ``heading`` [rad].
+
+        Families that take part in episode randomisation (``RANDOM_FAMILIES``) override
+        this; every draw comes from ``rng``, in a fixed order.
+        """
+        raise NotImplementedError(f"{cls.__name__} does not draw random members")
+
     def local_derivatives(self, t: Array) -> Derivatives:
         """Return ``p, p', p'', p'''`` (m, m/s, m/s^2, m/s^3) at times ``t`` (s), each (T, 2).
 

@@ -29,6 +29,10 @@ from annav_gym.trajectories.base import (
 )
 
 
+def _uniform(rng: np.random.Generator, low: float, high: float) -> float:
+    return float(rng.uniform(low, high))
+
+
 @dataclass(frozen=True)
 class Line(ParametricCurve):
     """Straight line at constant speed.
@@ -45,6 +49,11 @@ class Line(ParametricCurve):
     def __post_init__(self) -> None:
         _check(self, "speed", "> 0 m/s", _positive)
         self._check_placement()
+
+    @classmethod
+    def random(cls, rng: np.random.Generator, speed: float, heading: float) -> Line:
+        """A line (nothing drawn from ``rng``)."""
+        return cls(speed=speed, heading=heading)
 
     def local_derivatives(self, t: Array) -> Derivatives:
         """Return ``p = (s t, 0)`` and its derivatives (see :class:`ParametricCurve`)."""
@@ -74,6 +83,12 @@ class Circle(ParametricCurve):
         if not isinstance(self.clockwise, (bool, np.bool_)):
             raise _fail(self, "clockwise", self.clockwise, "a bool")
         self._check_placement()
+
+    @classmethod
+    def random(cls, rng: np.random.Generator, speed: float, heading: float) -> Circle:
+        """Radius ~ U(0.6, 3.0) m, then clockwise with probability 1/2."""
+        radius = _uniform(rng, 0.6, 3.0)
+        return cls(radius=radius, speed=speed, clockwise=bool(rng.integers(2)), heading=heading)
 
     @property
     def period(self) -> float:
@@ -128,6 +143,11 @@ class FigureEight(ParametricCurve):
         rate = self.speed / (self.size * _gerono_mean_speed_factor())
         object.__setattr__(self, "angular_rate", rate)
 
+    @classmethod
+    def random(cls, rng: np.random.Generator, speed: float, heading: float) -> FigureEight:
+        """Size ~ U(1.0, 3.0) m."""
+        return cls(size=_uniform(rng, 1.0, 3.0), speed=speed, heading=heading)
+
     @property
     def period(self) -> float:
         """Time for one full figure eight (s)."""
@@ -174,6 +194,13 @@ class Sinusoid(ParametricCurve):
         _check(self, "speed", "> 0 m/s", _positive)
         self._check_placement()
 
+    @classmethod
+    def random(cls, rng: np.random.Generator, speed: float, heading: float) -> Sinusoid:
+        """Amplitude ~ U(0.2, 0.8) m, then wavelength ~ U(3, 8) m."""
+        amplitude = _uniform(rng, 0.2, 0.8)
+        wavelength = _uniform(rng, 3.0, 8.0)
+        return cls(amplitude=amplitude, wavelength=wavelength, speed=speed, heading=heading)
+
     def local_derivatives(self, t: Array) -> Derivatives:
         """Return the sine-wave position and its derivatives."""
         a, s, om = self.amplitude, self.speed, 2 * math.pi * self.speed / self.wavelength
@@ -208,6 +235,13 @@ class RoundedSquare(ParametricCurve):
         _check(self, "side", f"> 2 * corner_radius = {2 * radius} m", lambda s: s > 2 * radius)
         _check(self, "speed", "> 0 m/s", _positive)
         self._check_placement()
+
+    @classmethod
+    def random(cls, rng: np.random.Generator, speed: float, heading: float) -> RoundedSquare:
+        """Side ~ U(1.5, 4.0) m, then corner radius ~ U(0.3, 0.6) m."""
+        side = _uniform(rng, 1.5, 4.0)
+        corner = _uniform(rng, 0.3, 0.6)
+        return cls(side=side, corner_radius=corner, speed=speed, heading=heading)
 
     @property
     def perimeter(self) -> float:
@@ -314,6 +348,11 @@ class RandomSmooth(ParametricCurve):
             A new :class:`RandomSmooth`.
         """
         return cls(int(rng.integers(0, 2**63 - 1)), **kwargs)
+
+    @classmethod
+    def random(cls, rng: np.random.Generator, speed: float, heading: float) -> RandomSmooth:
+        """A curve with a seed drawn from ``rng`` (:meth:`from_rng`), default shape."""
+        return cls.from_rng(rng, speed=speed, heading=heading)
 
     def local_derivatives(self, t: Array) -> Derivatives:
         """Return the sum-of-sines position and its derivatives."""
