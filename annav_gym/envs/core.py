@@ -44,17 +44,28 @@ INFO_VECTORS = tuple((k, v) for k, v in OUT_GROUPS.items() if k != "reward_terms
 def validate_actions(actions: Any, n: int, v_max: float) -> tuple[np.ndarray, int, np.ndarray]:
     """Check an (n, 2) batch of ``[U_l, U_r]`` volts.
 
+    The dtype must be real numeric (signed/unsigned integers or floats): strings, complex
+    numbers, objects and booleans are refused rather than coerced (``"1"`` or ``True`` is
+    not a voltage, and a complex voltage would silently lose its imaginary part).
+
     Returns:
         The commands clipped to +/- ``v_max``, the number of clipped entries and the
         per-robot clip counts (n,).
 
     Raises:
-        ValueError: Wrong shape or non-finite values (the message shows the value).
+        ValueError: Wrong dtype, shape or non-finite values (the message shows the value).
     """
     try:
-        u = np.array(actions, dtype=np.float64)  # a copy: the core keeps it as u_applied
+        u = np.array(actions)  # a copy: the core keeps it as u_applied
     except (TypeError, ValueError):
         raise ValueError(f"action must be voltages [U_l, U_r] in V, got {actions!r}") from None
+    if u.dtype != np.float64:
+        if u.dtype.kind not in "iuf":
+            raise ValueError(
+                f"action must be real numbers [U_l, U_r] in V (an int or float dtype), "
+                f"got dtype {u.dtype} in {actions!r}"
+            )
+        u = u.astype(np.float64)
     if u.shape != (n, 2):
         if n == 1 and u.shape == (2,):
             u = u.reshape(1, 2)

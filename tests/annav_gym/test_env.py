@@ -11,9 +11,12 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.wrappers import RescaleAction
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from gymnasium.error import ResetNeeded
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import annav_gym  # noqa: F401
+from annav_gym.envs import RandomizationConfig, TaskConfig, TrackingConfig, TrackingEnv
+from annav_gym.envs.tracking import TRAIL_POINTS
 from annav_gym.perturbations import (
     ParameterChange,
     ParameterOffsets,
@@ -102,7 +105,20 @@ def test_pickle_round_trip_mid_episode():
         assert a[1] == b[1]
 
 
-@pytest.mark.parametrize("bad", [[1.0], [1.0, 2.0, 3.0], [np.nan, 0.0], [0.0, np.inf], "ab"])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        [1.0],
+        [1.0, 2.0, 3.0],
+        [np.nan, 0.0],
+        [0.0, np.inf],
+        "ab",
+        ["1", "2"],  # strings were coerced to volts
+        np.array([1 + 0j, 2]),  # complex lost its imaginary part (with a warning)
+        [True, False],  # a bool is not a voltage
+        np.array([1.0, None]),
+    ],
+)
 def test_bad_actions_raise_value_error(bad):
     env = gym.make("annav/Tracking-v0").unwrapped
     env.reset(seed=0)
@@ -265,3 +281,119 @@ def test_fuzz_random_actions_stay_finite_and_bounded(actions, seed):
         assert np.all(np.abs(info["eta"]) < 10.0)
         if term or trunc:
             obs, _ = env.reset()
+
+
+def test_real_numeric_actions_of_any_width_are_accepted():
+    env = TrackingEnv()
+    env.reset(seed=0)
+    outs = [env.step(a)[4]["applied_voltage_v"] for a in
+            ([3, 4], np.array([3, 4], np.int8), np.array([3, 4], np.uint16),
+             np.array([3.0, 4.0], np.float32), (3.0, 4.0))]  # fmt: skip
+    for applied in outs:
+        np.testing.assert_array_equal(applied, [3.0, 4.0])
+
+
+IMPOSSIBLE = Perturbations(changes=(ParameterChange(1.0, ParameterOffsets(payload_kg=-9.0)),))
+
+
+def test_impossible_parameter_changes_fail_when_the_env_is_built():
+    with pytest.raises(ValueError, match=r"changes\[0\].*impossible.*mass_kg"):
+        gym.make("annav/Tracking-v0", perturbations=IMPOSSIBLE)
+    with pytest.raises(ValueError, match=r"offsets.*impossible"):
+        TrackingEnv(perturbations=Perturbations(offsets=ParameterOffsets(payload_kg=-12.0)))
+    # -5 kg is fine on the 9 kg robot, impossible on the 2.5 kg one
+    lighter = Perturbations(changes=(ParameterChange(0.5, ParameterOffsets(payload_kg=-5.0)),))
+    TrackingEnv(perturbations=lighter)
+    with pytest.raises(ValueError, match="small_lab_robot"):
+        TrackingEnv(perturbations=lighter, robot="small_lab_robot")
+    with pytest.raises(ValueError, match="randomization"):
+        TrackingEnv(randomize=True, randomization=RandomizationConfig(payload_kg=(-9.0, 0.0)))
+
+
+def test_impossible_reset_perturbations_fail_at_reset_and_step_is_refused():
+    env = TrackingEnv()
+    with pytest.raises(ValueError, match="impossible"):
+        env.reset(seed=0, options={"perturbations": IMPOSSIBLE})
+    with pytest.raises(ResetNeeded):
+        env.step(np.zeros(2))
+    env.reset(seed=0)
+    env.step(np.zeros(2))
+    with pytest.raises(ValueError, match="unknown reset options"):
+        env.reset(options={"offset": [0.0, 0.0, 0.0]})
+    with pytest.raises(ResetNeeded):
+        env.step(np.zeros(2))
+
+
+def test_step_before_reset_is_refused_unwrapped():
+    with pytest.raises(ResetNeeded):
+        TrackingEnv().step(np.zeros(2))
+
+
+def test_config_validation_names_field_and_value():
+    cases = [
+        ({"control_dt": 0.02, "physics_dt": 0.003}, "integer multiple"),
+        ({"trajectory": "circle", "trajectory_kwargs": {"raduis": 1.0}}, "raduis"),
+        ({"trajectory": "spiral"}, "spiral"),
+        ({"trajectory": object()}, "TrackingConfig.trajectory"),
+        ({"initial_offset": (0.0, 1.0)}, "TrackingConfig.initial_offset"),
+        ({"initial_offset_jitter": (0.1, -0.1, 0.0)}, "non-negative"),
+        ({"walls": "bogus"}, "TrackingConfig.walls"),
+        ({"walls": [(0, 0)]}, "TrackingConfig.walls"),
+        ({"robot": "pioneer"}, "pioneer_like"),
+        ({"perturbations": "none"}, "Perturbations"),
+        ({"task": {"lost_distance_m": 2}}, "TrackingConfig.task"),
+        ({"randomize": "yes"}, "TrackingConfig.randomize"),
+        ({"randomization": {}}, "TrackingConfig.randomization"),
+        ({"control_dt": "0.02"}, "TrackingConfig.control_dt"),
+    ]
+    for kwargs, match in cases:
+        with pytest.raises(ValueError, match=match):
+            TrackingConfig(**kwargs)
+
+
+def test_config_is_normalised_frozen_and_picklable():
+    source = {"radius": 1.5}
+    cfg = TrackingConfig(trajectory="circle", trajectory_kwargs=source, initial_offset=[0.1, 0, 0],
+                         walls=[annav_gym.physics.Wall((0, 5), (1, 5))])  # fmt: skip
+    source["radius"] = 9.0  # the config holds a copy
+    assert cfg.trajectory_kwargs["radius"] == 1.5
+    with pytest.raises(TypeError):
+        cfg.trajectory_kwargs["radius"] = 2.0  # type: ignore[index]
+    assert cfg.initial_offset == (0.1, 0.0, 0.0) and isinstance(cfg.walls, tuple)
+    assert pickle.loads(pickle.dumps(cfg)) == cfg and hash(cfg) == hash(
+        pickle.loads(pickle.dumps(cfg))
+    )
+    assert TrackingConfig(trajectory_kwargs=None, perturbations=None) == TrackingConfig()
+
+
+def test_env_takes_a_config_and_kwargs_override_its_fields():
+    cfg = TrackingConfig(trajectory="circle", trajectory_kwargs={"radius": 1.5},
+                         initial_offset=(0.1, 0.0, 0.0))  # fmt: skip
+    env = gym.make("annav/Tracking-v0", config=cfg)
+    assert env.unwrapped.config == cfg
+    same = gym.make("annav/Tracking-v0", trajectory="circle", trajectory_kwargs={"radius": 1.5},
+                    initial_offset=(0.1, 0.0, 0.0))  # fmt: skip
+    for a, b in zip(rollout(env, 3, 50), rollout(same, 3, 50), strict=True):
+        np.testing.assert_array_equal(a, b)
+    over = TrackingEnv(cfg, task=TaskConfig(preview_points=2), robot="small_lab_robot")
+    assert over.config.trajectory == "circle" and over.config.task.preview_points == 2
+    assert over.observation_space.shape == (13 + 4,) and over.v_max == pytest.approx(6.0)
+    random = gym.make("annav/TrackingRandom-v0", config=cfg).unwrapped
+    assert random.config.randomize and random.config.trajectory_kwargs == {"radius": 1.5}
+    with pytest.raises(ValueError, match=r"unknown environment argument.*'initial_offset'"):
+        TrackingEnv(offset=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="TrackingConfig or None"):
+        TrackingEnv({"trajectory": "circle"})  # type: ignore[arg-type]
+
+
+def test_trail_is_kept_only_when_rendering_and_bounded():
+    env = TrackingEnv(task=TaskConfig(lost_distance_m=100.0))
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step(np.array([4.0, 4.0]))
+    assert len(env.trail) == 0
+    drawn = TrackingEnv(render_mode="rgb_array", task=TaskConfig(lost_distance_m=100.0))
+    drawn.reset(seed=0)
+    for _ in range(TRAIL_POINTS + 10):
+        _, _, _, _, info = drawn.step(np.array([4.0, 4.0]))
+    assert len(drawn.trail) == TRAIL_POINTS and drawn.trail[-1] == tuple(info["pose"][:2])

@@ -1,10 +1,15 @@
 """The vector env: equivalence with the single env, Gymnasium vector API, SB3 adapter."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
+import pymunk
 import pytest
+from gymnasium.error import ResetNeeded
 
 import annav_gym  # noqa: F401
+from annav_gym.envs import TaskConfig, TrackingConfig, TrackingEnv
 from annav_gym.perturbations import (
     ParameterChange,
     ParameterOffsets,
@@ -12,6 +17,8 @@ from annav_gym.perturbations import (
     Push,
     SensorNoise,
 )
+from annav_gym.physics import Wall
+from annav_gym.physics.world import DiffDriveWorld
 from annav_gym.vector import TrackingVectorEnv
 
 PERTURBED = Perturbations(
@@ -121,8 +128,61 @@ def test_same_step_autoreset_reports_the_final_observation():
     assert venv.core.step_count.tolist() == [0, 0]
 
 
+FAR_WALL = (Wall((40.0, 40.0), (41.0, 40.0)),)  # a wall gives the robots their shapes
+HEAD_ON = [1.0, 0.0, math.pi]  # robot 1 starts 1 m ahead of robot 0, facing it
+CROSSING = {"trajectory": "line", "walls": FAR_WALL, "task": TaskConfig(lost_distance_m=10.0)}
+
+
+def _head_on_rollout(steps=150):
+    """Two robots driving straight at each other; (observations, distances between them)."""
+    venv = TrackingVectorEnv(num_envs=2, max_episode_steps=None, **CROSSING)
+    venv.reset(seed=[7, 8])
+    venv.reset(options={"reset_mask": np.array([False, True]), "initial_offset": HEAD_ON})
+    rows, gaps = [], []
+    for _ in range(steps):
+        obs, _, term, _, info = venv.step(np.full((2, 2), 6.0))
+        assert not term.any()
+        rows.append(obs)
+        gaps.append(np.hypot(*(info["pose"][0, :2] - info["pose"][1, :2])))
+    return np.array(rows), np.array(gaps)
+
+
+def _single_rollouts(steps=150):
+    out = []
+    for seed, options in ((7, None), (8, {"initial_offset": HEAD_ON})):
+        env = TrackingEnv(**CROSSING)
+        env.reset(seed=seed, options=options)
+        out.append(np.array([env.step(np.full(2, 6.0))[0] for _ in range(steps)]))
+    return out
+
+
 def test_robots_in_one_space_do_not_collide():
-    venv = TrackingVectorEnv(num_envs=3, trajectory="circle")
+    """Two robots with collision shapes drive through each other as if each were alone."""
+    rows, gaps = _head_on_rollout()
+    length = TrackingEnv().nominal.chassis.length_m
+    assert gaps[0] > length and gaps.min() < 0.1 * length and gaps[-1] > length  # crossed
+    for i, single in enumerate(_single_rollouts()):
+        np.testing.assert_array_equal(rows[:, i], single)
+
+
+def test_the_crossing_test_sees_colliding_robots(monkeypatch):
+    """Control of the test above: robots that do collide stop each other, and it shows."""
+    footprint = DiffDriveWorld._footprint
+
+    def colliding(body, prm):
+        shape = footprint(body, prm)
+        shape.filter = pymunk.ShapeFilter()  # no shared group: robots collide
+        return shape
+
+    monkeypatch.setattr(DiffDriveWorld, "_footprint", staticmethod(colliding))
+    rows, gaps = _head_on_rollout()
+    assert gaps.min() > 0.5 * TrackingEnv().nominal.chassis.length_m  # they never overlapped
+    singles = _single_rollouts()
+    assert not any(np.array_equal(rows[:, i], single) for i, single in enumerate(singles))
+
+
+def test_robots_on_top_of_each_other_stay_identical():
+    venv = TrackingVectorEnv(num_envs=3, trajectory="circle", walls=FAR_WALL)
     venv.reset(seed=[7, 7, 7])  # three robots on top of each other
     for _ in range(100):
         obs, *_ = venv.step(np.array([[4.0, 6.0]] * 3))
@@ -174,8 +234,6 @@ def test_sb3_adapter_scales_actions_as_rescale_action_does():
 
 
 def test_step_before_reset_is_refused():
-    from gymnasium.error import ResetNeeded
-
     venv = TrackingVectorEnv(num_envs=2)
     with pytest.raises(ResetNeeded):
         venv.step(np.zeros((2, 2)))
@@ -183,3 +241,40 @@ def test_step_before_reset_is_refused():
         venv.reset(options={"reset_mask": np.array([True, False])})
     venv.reset(seed=0)
     venv.step(np.zeros((2, 2)))
+
+
+def test_step_after_a_failed_first_reset_is_refused():
+    venv = TrackingVectorEnv(num_envs=2)
+    with pytest.raises(ValueError, match="unknown reset options"):
+        venv.reset(seed=0, options={"offset": [0.0, 0.0, 0.0]})
+    with pytest.raises(ResetNeeded):
+        venv.step(np.zeros((2, 2)))
+    bad = Perturbations(changes=(ParameterChange(1.0, ParameterOffsets(payload_kg=-9.0)),))
+    with pytest.raises(ValueError, match="impossible"):
+        venv.reset(seed=0, options={"perturbations": bad})
+    with pytest.raises(ResetNeeded):
+        venv.step(np.zeros((2, 2)))
+    venv.reset(seed=0)
+    venv.step(np.zeros((2, 2)))
+
+
+def test_config_is_kept_and_kwargs_override_it():
+    cfg = TrackingConfig(trajectory="circle", trajectory_kwargs={"radius": 1.5})
+    venv = TrackingVectorEnv(num_envs=2, config=cfg, robot="small_lab_robot")
+    assert venv.config == TrackingConfig(
+        trajectory="circle", trajectory_kwargs={"radius": 1.5}, robot="small_lab_robot"
+    )
+    assert venv.nominal.name == "small_lab_robot" and venv.v_max == pytest.approx(6.0)
+    made = gym.make_vec("annav/Tracking-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        config=cfg)  # fmt: skip
+    assert made.config == cfg
+    with pytest.raises(ValueError, match="initial_offset_jitter"):
+        TrackingVectorEnv(num_envs=2, offset_jitter=(0.1, 0.1, 0.1))
+
+
+@pytest.mark.parametrize("bad", [[["1", "2"], ["3", "4"]], np.array([[1 + 0j, 2], [3, 4]])])
+def test_string_and_complex_actions_are_refused(bad):
+    venv = TrackingVectorEnv(num_envs=2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="real numbers"):
+        venv.step(bad)
