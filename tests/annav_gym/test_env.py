@@ -7,11 +7,11 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
 from gymnasium.wrappers import RescaleAction
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from gymnasium.error import ResetNeeded
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import annav_gym  # noqa: F401

@@ -1,0 +1,94 @@
+"""Reference rows in bounded memory: exactly the analytic samples, however long the episode."""
+
+import dataclasses
+import functools
+
+import numpy as np
+import pytest
+
+import annav_gym.envs.task as task_module
+from annav_gym.envs import TaskConfig, TrackingEnv
+from annav_gym.envs.reference import CHUNK_ROWS, ReferenceTable, ReferenceWindow
+from annav_gym.trajectories import FigureEight, Line, RandomSmooth, as_array
+
+DT = 0.02
+
+
+def analytic(trajectory, n_rows):
+    """Every row at once: the 'growing table' the window replaces."""
+    return as_array(trajectory.sample(np.arange(n_rows) * DT))
+
+
+def test_window_rows_are_the_analytic_rows_bitwise():
+    span, steps = 10, 1500
+    shared, other = FigureEight(size=2.0, speed=0.5), RandomSmooth(4, speed=0.3)
+    full = {id(t): analytic(t, steps + span + 1) for t in (shared, other)}
+    window = ReferenceWindow(3, DT, span, chunk=16)
+    window.set_trajectory(0, shared)
+    window.set_trajectory(1, shared)
+    window.set_trajectory(2, other)
+    steps_of = np.zeros(3, dtype=np.int64)
+    for k in range(steps):
+        if k == 300:  # robot 1 restarts: the robots now sit at different steps
+            window.set_trajectory(1, shared)
+            steps_of[1] = 0
+        window.ensure()
+        for i, traj in enumerate((shared, shared, other)):
+            rows = window.table[i, window.row[i] : window.row[i] + span + 1]
+            np.testing.assert_array_equal(
+                rows, full[id(traj)][steps_of[i] : steps_of[i] + span + 1]
+            )
+            assert window.base[i] + window.row[i] == steps_of[i]
+        window.advance()
+        steps_of += 1
+    assert window.table.shape == (3, 16 + span + 1, 7)  # never grew
+    assert all(len(r._chunks) <= r.keep for r in window.references if r is not None)
+    assert window.references[0] is window.references[1]  # one trajectory, one table
+
+
+def test_reference_table_rows_any_range():
+    traj = RandomSmooth(1)
+    table = ReferenceTable(traj, DT, chunk=8, keep=2)
+    full = analytic(traj, 100)
+    for start, stop in ((0, 3), (5, 30), (63, 64), (40, 100), (0, 100)):
+        np.testing.assert_array_equal(table.rows(start, stop), full[start:stop])
+    assert len(table._chunks) == 2
+
+
+def test_bad_trajectory_is_refused_before_anything_changes():
+    @dataclasses.dataclass(frozen=True)
+    class Backwards:
+        def sample(self, t):
+            ref = Line().sample(t)
+            return dataclasses.replace(ref, v=-ref.v)
+
+    window = ReferenceWindow(1, DT, 5)
+    window.set_trajectory(0, Line())
+    before = window.table.copy()
+    with pytest.raises(ValueError, match="non-positive reference speed"):
+        window.set_trajectory(0, Backwards())
+    np.testing.assert_array_equal(window.table, before)
+    assert isinstance(window.references[0].trajectory, Line)
+
+
+def _long_rollout(steps):
+    env = TrackingEnv(task=TaskConfig(lost_distance_m=1e6))  # never lost: one long episode
+    obs, info = env.reset(seed=0)
+    rows, refs = [obs], [info["reference_pose"]]
+    for k in range(steps):
+        obs, _, _, _, info = env.step(np.array([6.0 + 2 * np.sin(k / 40), 6.0]))
+        rows.append(obs)
+        refs.append(info["reference_pose"])
+    return env, np.array(rows), np.array(refs)
+
+
+def test_long_episode_observations_do_not_depend_on_the_window(monkeypatch):
+    steps = 3000  # the default window re-bases about every 1000 steps
+    env, obs, refs = _long_rollout(steps)
+    assert env.task.table.shape == (1, CHUNK_ROWS + env.task.span + 1, 7)  # bounded
+    np.testing.assert_array_equal(refs, analytic(env.config.make_trajectory(), steps + 1)[:, :3])
+    small = functools.partial(ReferenceWindow, chunk=7)  # re-bases every few steps
+    monkeypatch.setattr(task_module, "ReferenceWindow", small)
+    tiny, obs_tiny, _ = _long_rollout(steps)
+    assert tiny.task.table.shape == (1, 7 + env.task.span + 1, 7)
+    np.testing.assert_array_equal(obs, obs_tiny)
