@@ -59,7 +59,7 @@ def validate_actions(actions: Any, n: int, v_max: float) -> tuple[np.ndarray, in
         u = np.array(actions)  # a copy: the core keeps it as u_applied
     except (TypeError, ValueError):
         raise ValueError(f"action must be voltages [U_l, U_r] in V, got {actions!r}") from None
-    if u.dtype != np.float64:
+    if u.dtype is not _F64:
         if u.dtype.kind not in "iuf":
             raise ValueError(
                 f"action must be real numbers [U_l, U_r] in V (an int or float dtype), "
@@ -81,6 +81,7 @@ def validate_actions(actions: Any, n: int, v_max: float) -> tuple[np.ndarray, in
     return np.clip(u, -v_max, v_max), int(over.sum()), over
 
 
+_F64 = np.dtype(np.float64)
 _NO_CLIP = np.zeros(1, dtype=np.int64)
 _NO_CLIP.flags.writeable = False
 
@@ -158,7 +159,9 @@ class TrackingCore:
         self.u_applied = u
         volts = events.delayed_volts(u, self.task.step_index) if events.delayed else u
         self.world.step(volts, self.n_substeps)
-        self.task.advance()
+        task = self.task
+        task.step_index += 1
+        task.window.advance()
 
     def observe(self, redraw: Sequence[int] | None = None) -> np.ndarray:
         """(N, D) float32 observations; fills the task's outputs (reward, errors, info).
@@ -181,15 +184,20 @@ class TrackingCore:
         """The ``info`` dict of robot ``i`` (fresh arrays, safe to keep; see ``layout.Out``)."""
         v = self.task.out[i].copy()
         diag = self.world.diag[i]
-        info: dict[str, Any] = {"time_s": float(self.task.step_index[i] * self.control_dt)}
-        info.update((name, v[cols]) for name, cols in INFO_VECTORS)
-        info.update({
+        g = OUT_GROUPS
+        info: dict[str, Any] = {
+            "time_s": float(self.task.step_index[i] * self.control_dt),
+            "e_p": v[g["e_p"]], "pose": v[g["pose"]], "reference_pose": v[g["reference_pose"]],
+            "eta": v[g["eta"]], "eta_r": v[g["eta_r"]], "wheel_slip_mps": v[g["wheel_slip_mps"]],
+            "wheel_speeds_radps": v[g["wheel_speeds_radps"]],
+            "motor_currents_a": v[g["motor_currents_a"]],
+            "applied_voltage_v": v[g["applied_voltage_v"]],
             "reward_terms": {name: v[c] for name, c in REWARD_TERM_COLUMNS.items()},
             "electrical_energy_j": diag[DIAG_ENERGY_IN],
             "traction_saturated": bool(diag[DIAG_SATURATED] > 0),
             "clipped_actions": int(clipped), "clipped_actions_total": int(self.clipped_total[i]),
             "lost": bool(v[LOST] > 0), "collided": bool(self.world.collided[i]),
-        })  # fmt: skip
+        }  # fmt: skip
         return info
 
     def info_batch(self, clipped: np.ndarray) -> dict[str, Any]:

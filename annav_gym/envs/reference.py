@@ -76,53 +76,64 @@ class ReferenceTable:
 class ReferenceWindow:
     """N robots' reference rows packed into one ``(N, W, 7)`` table for the kernel.
 
-    Row ``r`` of robot ``i`` holds its reference at control step ``base[i] + r``; the
-    kernel reads rows ``row[i] .. row[i] + span`` (current step and preview). When a robot
-    would read past the window, its window is re-based at its current step.
+    Row ``r`` of robot ``i`` holds its reference at control step ``base[i] + r``; at step
+    ``step[i]`` (the task's clock, shared) the kernel reads rows
+    ``step[i] - base[i] .. step[i] - base[i] + span`` (current step and preview). When a
+    robot would read past the window, its window is re-based at its current step.
 
     Args:
-        n: Number of robots.
+        step: (N,) int64 control steps since each robot's reset; the caller owns it and
+            updates it in place (then calls :meth:`advance`).
         dt: Control period [s].
         span: Rows read beyond the current one (preview stride times preview points).
         chunk: Rows per sampled chunk; the window holds ``chunk + span + 1`` rows.
     """
 
-    def __init__(self, n: int, dt: float, span: int, chunk: int = CHUNK_ROWS) -> None:
-        self.n, self.dt, self.span, self.chunk = n, dt, span, chunk
+    def __init__(self, step: np.ndarray, dt: float, span: int, chunk: int = CHUNK_ROWS) -> None:
+        n = step.shape[0]
+        self.step, self.dt, self.span, self.chunk = step, dt, span, chunk
         self.references: list[ReferenceTable | None] = [None] * n
         self.table = np.zeros((n, chunk + span + 1, N_COLUMNS))
         self.base = np.zeros(n, dtype=np.int64)
-        self.row = np.zeros(n, dtype=np.int64)
-        self.max_row = 0
+        self.max_row = 0  # max(step - base), tracked without a reduction per step
+
+    @property
+    def row(self) -> np.ndarray:
+        """(N,) each robot's current row in :attr:`table`."""
+        return self.step - self.base
 
     def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
-        """Robot ``i`` follows ``trajectory`` from step 0 (robots on one object share it)."""
+        """Robot ``i`` follows ``trajectory`` from step 0 (robots on one object share it).
+
+        The caller sets ``step[i] = 0`` (before or after).
+        """
         ref = next((r for r in self.references if r is not None and r.trajectory is trajectory),
                    None)  # fmt: skip
         if ref is None:
             ref = ReferenceTable(trajectory, self.dt, self.chunk)
         ref.fill(self.table[i], 0)  # raises before anything changed if the trajectory is bad
         self.references[i] = ref
-        self.base[i] = self.row[i] = 0
+        self.base[i] = self.step[i] = 0
         self.max_row = int(self.row.max())
 
     def advance(self) -> None:
-        """Every robot moves on by one control step."""
-        self.row += 1
+        """Note that every robot's step moved on by one."""
         self.max_row += 1
 
     def ensure(self) -> None:
         """Re-base the windows of the robots that would read past their end."""
-        if self.max_row + self.span < self.table.shape[1]:
-            return
+        if self.max_row + self.span >= self.table.shape[1]:
+            self.rebase()
+
+    def rebase(self) -> None:
+        """Re-base, at its current step, every window that ends within ``span`` rows."""
         for i in np.flatnonzero(self.row + self.span >= self.table.shape[1]):
             ref = self.references[i]
-            self.base[i] += self.row[i]
-            self.row[i] = 0
+            self.base[i] = self.step[i]
             if ref is not None:  # (a robot never reset reads its zero rows)
                 ref.fill(self.table[i], int(self.base[i]))
         self.max_row = int(self.row.max())
 
     def current(self, i: int) -> np.ndarray:
         """Robot ``i``'s reference row at its current step (a view)."""
-        return self.table[i, self.row[i]]
+        return self.table[i, self.step[i] - self.base[i]]

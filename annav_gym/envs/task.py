@@ -170,7 +170,8 @@ def observe(
     u_now: np.ndarray,
     u_prev: np.ndarray,
     table: np.ndarray,
-    idx: np.ndarray,
+    step: np.ndarray,
+    base: np.ndarray,
     const: np.ndarray,
     bound: np.ndarray,
     obs: np.ndarray,
@@ -185,7 +186,9 @@ def observe(
         u_now: (N, 2) command applied this step [V].
         u_prev: (N, 2) command applied the step before [V].
         table: (N, T, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants.
-        idx: (N,) current row of each robot (rows ``idx .. idx + span`` are read).
+        step: (N,) control step of each robot.
+        base: (N,) step of each robot's table row 0 (rows ``step - base`` to
+            ``step - base + span`` are read).
         const: (N, len(CONST_FIELDS)) per-robot constants.
         bound: (D,) symmetric observation bounds.
         obs: (N, D) float32 output.
@@ -193,7 +196,8 @@ def observe(
     """
     for i in range(kin.shape[0]):
         k = const[i]
-        ref = table[i, idx[i]]
+        now = step[i] - base[i]
+        ref = table[i, now]
         x, y, th = kin[i, 0], kin[i, 1], kin[i, 2]
         c, s = math.cos(th), math.sin(th)
         dx, dy = ref[0] - x, ref[1] - y
@@ -215,7 +219,7 @@ def observe(
         row[11], row[12] = u_now[i, 0], u_now[i, 1]
         stride = int(k[11])
         for j in range(int(k[12])):
-            p = table[i, idx[i] + (j + 1) * stride]
+            p = table[i, now + (j + 1) * stride]
             dx, dy = p[0] - xm, p[1] - ym
             row[13 + 2 * j] = cm * dx + sm * dy
             row[14 + 2 * j] = -sm * dx + cm * dy
@@ -284,8 +288,8 @@ class TrackingTask:
                w.position, w.heading, w.effort, w.smoothness, w.position_scale_m,
                config.lost_distance_m, self.stride, config.preview_points]  # fmt: skip
         self.const = np.tile(np.array(row), (n, 1))
-        self.window = ReferenceWindow(n, control_dt, self.span)
         self.step_index = np.zeros(n, dtype=np.int64)
+        self.window = ReferenceWindow(self.step_index, control_dt, self.span)
         self.out = np.zeros((n, N_OUT))
 
     @property
@@ -306,12 +310,6 @@ class TrackingTask:
     def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
         """Robot ``i`` follows ``trajectory`` from control step 0 (at its reset)."""
         self.window.set_trajectory(i, trajectory)
-        self.step_index[i] = 0
-
-    def advance(self) -> None:
-        """Every robot's clock moves on by one control step."""
-        self.step_index += 1
-        self.window.advance()
 
     def set_true_geometry(self, i: int, radius_m: float, track_m: float) -> None:
         """Robot ``i``'s true wheel radius and track (slip in ``info``; encoders keep nominal)."""
@@ -347,10 +345,11 @@ class TrackingTask:
             u_prev: (N, 2) the command before.
         """
         window = self.window
-        window.ensure()
+        if window.max_row + self.span >= window.table.shape[1]:
+            window.rebase()
         obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
-        observe(kin, wheel, noise, u_now, u_prev, window.table, window.row, self.const,
-                self.bound, obs, self.out)  # fmt: skip
+        observe(kin, wheel, noise, u_now, u_prev, window.table, self.step_index, window.base,
+                self.const, self.bound, obs, self.out)  # fmt: skip
         return obs
 
     @property

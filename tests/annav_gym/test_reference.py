@@ -23,7 +23,8 @@ def test_window_rows_are_the_analytic_rows_bitwise():
     span, steps = 10, 1500
     shared, other = FigureEight(size=2.0, speed=0.5), RandomSmooth(4, speed=0.3)
     full = {id(t): analytic(t, steps + span + 1) for t in (shared, other)}
-    window = ReferenceWindow(3, DT, span, chunk=16)
+    step = np.zeros(3, dtype=np.int64)  # the task's clock
+    window = ReferenceWindow(step, DT, span, chunk=16)
     window.set_trajectory(0, shared)
     window.set_trajectory(1, shared)
     window.set_trajectory(2, other)
@@ -32,13 +33,15 @@ def test_window_rows_are_the_analytic_rows_bitwise():
         if k == 300:  # robot 1 restarts: the robots now sit at different steps
             window.set_trajectory(1, shared)
             steps_of[1] = 0
+        assert np.array_equal(step, steps_of)
         window.ensure()
         for i, traj in enumerate((shared, shared, other)):
             rows = window.table[i, window.row[i] : window.row[i] + span + 1]
             np.testing.assert_array_equal(
                 rows, full[id(traj)][steps_of[i] : steps_of[i] + span + 1]
             )
-            assert window.base[i] + window.row[i] == steps_of[i]
+            np.testing.assert_array_equal(window.current(i), full[id(traj)][steps_of[i]])
+        step += 1
         window.advance()
         steps_of += 1
     assert window.table.shape == (3, 16 + span + 1, 7)  # never grew
@@ -62,7 +65,7 @@ def test_bad_trajectory_is_refused_before_anything_changes():
             ref = Line().sample(t)
             return dataclasses.replace(ref, v=-ref.v)
 
-    window = ReferenceWindow(1, DT, 5)
+    window = ReferenceWindow(np.zeros(1, dtype=np.int64), DT, 5)
     window.set_trajectory(0, Line())
     before = window.table.copy()
     with pytest.raises(ValueError, match="non-positive reference speed"):
