@@ -117,10 +117,13 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    * v0: Initial version. Later, with behaviour unchanged (same ids, bitwise the same
-      episodes): the ``config`` argument; actions of a non-real dtype, impossible
-      parameter changes (at construction/reset instead of mid-episode) and ``step`` after
-      a failed reset are refused; memory stays bounded in episodes of any length.
+    * v0: Initial version.
+    * v0, later (still v0: every valid use gives bitwise the same episodes): the
+      ``config`` argument (:class:`TrackingConfig`, ``env.config``); refused with an
+      error instead of coerced or deferred: actions of a non-real dtype, parameter
+      changes impossible for the nominal robot (now at construction or ``reset``, not
+      when they fire) and ``step`` after a failed ``reset``; memory stays bounded in
+      episodes of any length (the render trail is kept only when rendering).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

@@ -108,6 +108,10 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         Args:
             seed: ``int`` s seeds robot ``i`` with ``s + i``; a list gives one seed per robot.
             options: As for the single env, plus ``reset_mask`` (N,) bool.
+
+        Raises:
+            ValueError: Bad seeds or options. After a reset that raised, :meth:`step`
+                raises ``ResetNeeded`` until a full reset (no ``reset_mask``) succeeds.
         """
         super().reset(seed=seed if isinstance(seed, int) else None)
         n = self.num_envs
