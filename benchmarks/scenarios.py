@@ -1,24 +1,27 @@
 """The scenario registry: named, versioned, tagged tracking problems.
 
 A :class:`Scenario` fixes everything about an episode except the agent and the seed: the
-reference trajectory, the start offset, the perturbations and the seed policy. Suite
+environment (a :class:`~annav_gym.envs.TrackingConfig`: reference, robot, perturbations,
+start offset, steps, walls), the episode length, the seed policy and any agent settings
+it prescribes. Suite
 ``v1`` is frozen: changing a scenario means adding ``v2``, so published numbers stay
 comparable. Users add their own with :func:`register`::
 
+    ice = Perturbations(offsets=ParameterOffsets(friction_scale=0.2))
     register(Scenario("my-ice-circle", "circle on ice", tags=("custom",),
-                      trajectory="circle",
-                      perturbations=Perturbations(offsets=ParameterOffsets(friction_scale=0.2))))
+                      env=TrackingConfig(trajectory="circle", perturbations=ice)))
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
 
 import gymnasium as gym
 
+from annav_gym.envs.config import FrozenMap, TrackingConfig
 from annav_gym.perturbations import (
     ParameterChange,
     ParameterOffsets,
@@ -41,18 +44,15 @@ class Scenario:
         name: Unique id, used on the command line.
         description: One line for ``annav-bench list``.
         tags: Labels for selecting groups (``--tags perturbed``).
-        trajectory: Trajectory family name (annav_gym.trajectories.TRAJECTORIES).
-        trajectory_kwargs: Its parameters.
-        initial_offset: Start offset ``[dx m, dy m, dtheta rad]`` in the reference frame.
-        offset_jitter: Half-widths of a uniform random addition to the start offset, drawn
-            from the episode's ``np_random`` [m, m, rad].
-        perturbations: What is done to the robot.
+        env: The environment: reference, robot, perturbations, start offset and its
+            jitter, control and physics steps, task, walls (:class:`TrackingConfig`).
         agent_overrides: Agent settings this scenario prescribes, as plain data (e.g.
             ``{"paper_gains": (k1, k2, k3)}``, the gains ``K`` of eq. 6 the paper's fig. 6a/6b
             use); each agent factory applies the ones its agent has
             (:func:`benchmarks.registry.paper_config`).
         seed_policy: ``"episode"``: the episode seed seeds ``reset`` (noise, push
-            directions); ``"trajectory"``: it also seeds the trajectory (``seed`` kwarg).
+            directions, offset jitter); ``"trajectory"``: it also seeds the trajectory
+            (its ``seed`` parameter).
         steps: Episode length in control steps.
         suite: Suite version.
     """
@@ -60,11 +60,7 @@ class Scenario:
     name: str
     description: str
     tags: tuple[str, ...] = ()
-    trajectory: str = "figure_eight"
-    trajectory_kwargs: Mapping[str, Any] = field(default_factory=dict)
-    initial_offset: tuple[float, float, float] = Q0_A
-    perturbations: Perturbations = field(default_factory=Perturbations)
-    offset_jitter: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    env: TrackingConfig = field(default_factory=TrackingConfig)
     agent_overrides: Mapping[str, Any] = field(default_factory=dict)
     seed_policy: Literal["episode", "trajectory"] = "episode"
     steps: int = 1500
@@ -75,22 +71,25 @@ class Scenario:
             raise ValueError(
                 f"Scenario.name must be non-empty without spaces or '/', got {self.name!r}"
             )
+        if not isinstance(self.env, TrackingConfig):
+            raise ValueError(f"Scenario.env must be a TrackingConfig, got {self.env!r}")
         if self.seed_policy not in ("episode", "trajectory"):
             raise ValueError(
                 f"Scenario.seed_policy must be 'episode' or 'trajectory', got {self.seed_policy!r}"
             )
         if not (isinstance(self.steps, int) and self.steps >= 1):
             raise ValueError(f"Scenario.steps must be an int >= 1, got {self.steps!r}")
+        object.__setattr__(self, "agent_overrides", FrozenMap(self.agent_overrides))
+
+    def env_config(self, seed: int) -> TrackingConfig:
+        """The environment of episode ``seed`` (its trajectory seeded, by that policy)."""
+        if self.seed_policy == "episode":
+            return self.env
+        return replace(self.env, trajectory_kwargs={**self.env.trajectory_kwargs, "seed": seed})
 
     def env_kwargs(self, seed: int) -> dict[str, Any]:
         """Keyword arguments of ``gymnasium.make("annav/Tracking-v0", ...)`` for one episode."""
-        kwargs = dict(self.trajectory_kwargs)
-        if self.seed_policy == "trajectory":
-            kwargs["seed"] = seed
-        return {"trajectory": self.trajectory, "trajectory_kwargs": kwargs,
-                "initial_offset": self.initial_offset, "initial_offset_jitter": self.offset_jitter,
-                "perturbations": self.perturbations,
-                "max_episode_steps": self.steps}  # fmt: skip
+        return {"config": self.env_config(seed), "max_episode_steps": self.steps}
 
     def make_env(self, seed: int, **overrides: Any) -> gym.Env[Any, Any]:
         """The environment of this scenario for episode ``seed`` (not yet reset)."""
@@ -103,11 +102,22 @@ class Scenario:
     @property
     def change_times_s(self) -> tuple[float, ...]:
         """Times of the scheduled parameter changes [s]."""
-        return tuple(c.time_s for c in self.perturbations.changes)
+        return tuple(c.time_s for c in self.env.perturbations.changes)
 
     def describe(self) -> dict[str, Any]:
-        """Full definition as plain data (for manifests)."""
-        return asdict(self)
+        """Full definition as plain JSON data (for manifests and cell hashes)."""
+        return _plain(asdict(self))
+
+
+def _plain(obj: Any) -> Any:
+    """JSON data of a (nested) definition: mappings, sequences, numbers; others by repr."""
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if obj is None or isinstance(obj, (bool, int, float, str)):
+        return obj
+    return repr(obj)
 
 
 _REGISTRY: dict[str, Scenario] = {}
@@ -169,27 +179,19 @@ def _fig8(
     name: str, description: str, tags: tuple[str, ...], perturbations: Perturbations
 ) -> Scenario:
     """A perturbed figure-eight scenario."""
-    return Scenario(
-        name,
-        f"figure-eight with {description}",
-        tags,
-        trajectory="figure_eight",
-        initial_offset=(0.0, 0.0, 0.0),
-        offset_jitter=JITTER,
-        perturbations=perturbations,
-    )
+    env = TrackingConfig(trajectory="figure_eight", initial_offset_jitter=JITTER,
+                         perturbations=perturbations)  # fmt: skip
+    return Scenario(name, f"figure-eight with {description}", tags, env=env)
 
 
-def _nominal(name: str, description: str, trajectory: str, **kwargs: Any) -> Scenario:
-    return Scenario(
-        name,
-        description,
-        ("nominal",),
-        trajectory=trajectory,
-        initial_offset=(0.0, 0.0, 0.0),
-        offset_jitter=JITTER,
-        **kwargs,
-    )
+def _nominal(
+    name: str, description: str, trajectory: str, seed_policy: Any = "episode"
+) -> Scenario:
+    # a seeded family gets seed 0 here; the episode seed replaces it (seed_policy)
+    seeded = {"seed": 0} if seed_policy == "trajectory" else {}
+    env = TrackingConfig(trajectory=trajectory, trajectory_kwargs=seeded,
+                         initial_offset_jitter=JITTER)  # fmt: skip
+    return Scenario(name, description, ("nominal",), env=env, seed_policy=seed_policy)
 
 
 def _offsets(**kwargs: float) -> Perturbations:
@@ -210,16 +212,14 @@ _V1 = [
         "paper-fig6a",
         "the paper's q0 = [0.3, 0, -5 deg], K = [2.3, 0.3, 3.8], circle",
         ("paper",),
-        trajectory="circle",
-        initial_offset=Q0_A,
+        env=TrackingConfig(trajectory="circle", initial_offset=Q0_A),
         agent_overrides={"paper_gains": (2.3, 0.3, 3.8)},
     ),
     Scenario(
         "paper-fig6b",
         "the paper's q0 = [0, 0.1, -10 deg], K = [5, 5, 0.1], circle",
         ("paper",),
-        trajectory="circle",
-        initial_offset=Q0_B,
+        env=TrackingConfig(trajectory="circle", initial_offset=Q0_B),
         agent_overrides={"paper_gains": (5.0, 5.0, 0.1)},
     ),
     _fig8(
@@ -269,11 +269,12 @@ _V1 = [
         "circle, radius 1 m, with the payload doubling (+9 kg) at t = 15 s (constant speed: "
         "the jump shows in the feedback share, see fb_recovery_time_s)",
         ("perturbed", "mid-episode"),
-        trajectory="circle",
-        initial_offset=(0.0, 0.0, 0.0),
-        offset_jitter=JITTER,
-        perturbations=Perturbations(
-            changes=(ParameterChange(15.0, ParameterOffsets(payload_kg=9.0)),)
+        env=TrackingConfig(
+            trajectory="circle",
+            initial_offset_jitter=JITTER,
+            perturbations=Perturbations(
+                changes=(ParameterChange(15.0, ParameterOffsets(payload_kg=9.0)),)
+            ),
         ),
     ),
 ]

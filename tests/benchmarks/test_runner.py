@@ -132,7 +132,9 @@ def test_scenario_registry():
     with pytest.raises(ValueError, match="name"):
         Scenario("has space", "x")
     random_spline = scenarios.get("nominal-random-spline")
-    assert random_spline.env_kwargs(3)["trajectory_kwargs"]["seed"] == 3
+    assert random_spline.env_config(3).trajectory_kwargs["seed"] == 3
+    assert random_spline.env_config(4) != random_spline.env_config(3)
+    assert scenarios.get("push").env_config(3) == scenarios.get("push").env_config(4)
 
 
 def test_same_command_and_seeds_give_identical_tables(tmp_path):

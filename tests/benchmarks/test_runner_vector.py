@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from annav_gym.envs import TrackingConfig
 from annav_gym.perturbations import Perturbations, Push
 from benchmarks import cli, scenarios
 from benchmarks.registry import AGENTS as REGISTRY
@@ -25,10 +26,12 @@ STEPS = 200
 LOSING = Scenario(
     "test-losing",
     "shoved hard from a far start: some seeds are lost, at different steps",
-    trajectory="figure_eight",
-    initial_offset=(0.6, 0.0, 0.0),
-    offset_jitter=(0.3, 0.3, 0.5),
-    perturbations=Perturbations(pushes=(Push(0.4, 0.4, 110.0),)),
+    env=TrackingConfig(
+        trajectory="figure_eight",
+        initial_offset=(0.6, 0.0, 0.0),
+        initial_offset_jitter=(0.3, 0.3, 0.5),
+        perturbations=Perturbations(pushes=(Push(0.4, 0.4, 110.0),)),
+    ),
 )
 
 
