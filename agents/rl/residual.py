@@ -6,13 +6,16 @@ tracking, the policy learns what it misses. The policy sees the env observation 
 paper agent's command ``u_paper / V_max``.
 
 :class:`ResidualVecEnv` is the training environment (an SB3 ``VecEnv`` wrapper holding the
-batched paper agent); :class:`ResidualAgent` is the evaluation-time agent.
+batched paper agent); :class:`ResidualAgent` is the evaluation-time agent. Both see the
+same paper agent: evaluation builds a fresh one per episode, so in training each robot's
+paper agent restarts from the initial network weights at each of its episode starts
+(``NeuralSettings(warm=False)``) instead of carrying what its network learned over the
+previous episodes.
 """
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -40,6 +43,18 @@ def policy_context(context: AgentContext) -> AgentContext:
     return AgentContext(index, context.control_dt, context.v_max, context.robot)
 
 
+def cold_config(config: PaperAgentConfig | None = None) -> PaperAgentConfig:
+    """``config`` (default: the paper agent's defaults) with the network restarted per episode.
+
+    A robot's paper agent then acts at each episode start exactly as a freshly built
+    :class:`~agents.paper.KanayamaPIDNeuralAgent` of ``config`` does (the same initial
+    weights, PID and filter states), which is what :class:`ResidualAgent` runs over in
+    evaluation.
+    """
+    config = config or PaperAgentConfig()
+    return replace(config, neural=replace(config.neural, warm=False))
+
+
 def _augment(obs: np.ndarray, u_base: np.ndarray, v_max: float) -> np.ndarray:
     return np.concatenate([obs, u_base / v_max], axis=1).astype(np.float32)
 
@@ -51,9 +66,13 @@ class ResidualVecEnv(VecEnvWrapper):
         venv: An :class:`~annav_gym.vector.sb3.SB3TrackingVecEnv` with
             ``normalize_actions=False`` (volts).
         scale: Residual authority as a fraction of V_max.
+        base_config: Configuration of the paper agent (default: its defaults); its
+            network always restarts at each episode start (:func:`cold_config`).
     """
 
-    def __init__(self, venv: Any, scale: float = DEFAULT_SCALE) -> None:
+    def __init__(
+        self, venv: Any, scale: float = DEFAULT_SCALE, base_config: PaperAgentConfig | None = None
+    ) -> None:
         if getattr(venv, "normalize_actions", True):
             raise ValueError(
                 "ResidualVecEnv needs an SB3TrackingVecEnv with normalize_actions=False (volts)"
@@ -61,7 +80,7 @@ class ResidualVecEnv(VecEnvWrapper):
         if not 0 < scale <= 1:
             raise ValueError(f"scale must be in (0, 1], got {scale!r}")
         self.ctx = AgentContext.from_env(venv)
-        self.base = KanayamaPIDNeuralAgent(self.ctx)
+        self.base = KanayamaPIDNeuralAgent(self.ctx, cold_config(base_config))
         self.scale, self.v_max = scale, self.ctx.v_max
         low = np.concatenate([venv.observation_space.low, -np.ones(2, np.float32)])
         high = np.concatenate([venv.observation_space.high, np.ones(2, np.float32)])
@@ -127,16 +146,21 @@ class ResidualAgent:
         scale: float | None = None,
         base_config: PaperAgentConfig | None = None,
     ) -> ResidualAgent:
-        """Load the residual policy saved by :func:`agents.rl.train.train`.
+        """Load a saved residual policy through :func:`agents.rl.loading.load_agent`.
 
-        ``scale`` defaults to the one recorded in the training summary next to the model
-        (``<stem>.json``), else :data:`DEFAULT_SCALE`.
+        The summary's ``"policy"`` record gives the authority; ``scale``, if given, must
+        equal it.
         """
-        if scale is None:
-            summary = Path(model_path).with_suffix(".json")
-            config = json.loads(summary.read_text())["config"] if summary.exists() else {}
-            scale = float(config.get("residual_scale", DEFAULT_SCALE))
-        return cls(context, SB3Agent(policy_context(context), model_path), scale, base_config)
+        from agents.rl.loading import load_agent
+
+        agent = load_agent(model_path, context, base_config)
+        if not isinstance(agent, ResidualAgent):
+            raise ValueError(f"{model_path} is not a residual policy (its summary says so)")
+        if scale is not None and scale != agent.scale:
+            raise ValueError(
+                f"{model_path} was trained with residual scale {agent.scale}, not {scale}"
+            )
+        return agent
 
     def predict(
         self,
