@@ -167,7 +167,10 @@ def check_zoo_entry(key: str, value: Any, item: str | None = None) -> Any:
     if key == "policy" and value not in POLICIES:
         raise ValueError(f"{item}: policy must be one of {POLICIES}, got {value!r}")
     if key == "policy_kwargs":
-        parse_policy_kwargs(value)
+        try:
+            parse_policy_kwargs(value)
+        except ValueError as exc:
+            raise ValueError(f"{item}: {exc}") from exc
     return value
 
 

@@ -8,8 +8,10 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 import annav_gym  # noqa: F401
 from agents.base import Agent, AgentContext
+from agents.rl.loading import add_policy_record, load_agent, preview_spacing_s
 from agents.rl.policy import SB3Agent, load_model
-from agents.rl.train import TrainConfig, _policy_kwargs, load_agent, load_hyperparams, train
+from agents.rl.train import TrainConfig, train
+from agents.rl.zoo import load_hyperparams, parse_policy_kwargs
 
 TINY = {
     "ppo": {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1},
@@ -21,11 +23,17 @@ TINY = {
 
 
 def tiny_train(tmp_path, algo, residual=False, **kwargs):
+    """Train, then record what the policy was trained with (as training is to do)."""
     config = TrainConfig(algo=algo, steps=256, seed=3, residual=residual, out_dir=tmp_path,
                          **kwargs,
                          eval_every=128, hyperparams=TINY[algo], progress=False,
                          validation_steps=30)  # fmt: skip
-    return config, train(config)
+    summary = train(config)
+    env = gym.make("annav/TrackingRandom-v0")
+    add_policy_record(tmp_path / config.stem, AgentContext.from_env(env), algo=algo,
+                      residual=residual, residual_scale=config.residual_scale,
+                      preview_dt_s=preview_spacing_s(env))  # fmt: skip
+    return config, summary
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
@@ -92,13 +100,13 @@ def test_hyperparams_are_rl_zoo_entries():
     for algo in ("ppo", "sac", "td3"):
         hp = load_hyperparams(algo)
         assert {"n_envs", "n_timesteps", "policy"} <= set(hp)
-        assert isinstance(_policy_kwargs(hp.get("policy_kwargs")), dict)
-    kwargs = _policy_kwargs("dict(net_arch=dict(pi=[8], vf=[8]), activation_fn=nn.Tanh)")
+        assert isinstance(parse_policy_kwargs(hp.get("policy_kwargs")), dict)
+    kwargs = parse_policy_kwargs("dict(net_arch=dict(pi=[8], vf=[8]), activation_fn=nn.Tanh)")
     assert (
         kwargs["net_arch"] == {"pi": [8], "vf": [8]} and kwargs["activation_fn"].__name__ == "Tanh"
     )
     with pytest.raises(ValueError, match="dict"):
-        _policy_kwargs("[1, 2]")
+        parse_policy_kwargs("[1, 2]")
     with pytest.raises(ValueError, match="algo"):
         TrainConfig(algo="a2c")
 
@@ -164,7 +172,7 @@ def test_policy_refuses_an_env_with_another_observation_layout(tmp_path):
 
     config, _ = tiny_train(tmp_path, "ppo")
     env = gym.make("annav/Tracking-v0", task=TaskConfig(preview_points=3))
-    with pytest.raises(ValueError, match=r"expects observations of shape \(23,\)"):
+    with pytest.raises(ValueError, match=r"observation layout: trained on 23 columns"):
         load_agent(tmp_path / config.stem, AgentContext.from_env(env))
     # the .zip path works as well as the stem
     agent = load_agent(

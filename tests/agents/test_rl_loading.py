@@ -100,8 +100,14 @@ def test_poisoned_serialized_fields_execute_nothing(tmp_path):
     record = read_record(stem)  # the shipped record: its digest no longer matches
     with pytest.raises(ValueError, match="does not match its recorded digest"):
         load_agent(stem, ctx)
-    add_policy_record(stem, ctx, algo="ppo", residual=False, residual_scale=None,
-                      preview_dt_s=preview_spacing_s(env))  # the user vouches for the file
+    add_policy_record(
+        stem,
+        ctx,
+        algo="ppo",
+        residual=False,
+        residual_scale=None,
+        preview_dt_s=preview_spacing_s(env),
+    )  # the user vouches for the file
     agent = load_agent(stem, ctx)
     plain = SB3Agent(ctx, stem.with_suffix(".zip"))
     reference = load_agent(loading.SHIPPED / "ppo", ctx)
@@ -223,7 +229,8 @@ def test_policy_record_is_validated():
     for change, message in (({"algo": "a2c"}, "algo"), ({"residual_scale": None}, "residual"),
                             ({"preview_points": 4}, "preview_points"),
                             ({"model_sha256": "abc"}, "model_sha256"),
-                            ({"action": "volts"}, "action"), ({"extra": 1}, "unknown")):  # fmt: skip
+                            ({"action": "volts"}, "action"),
+                            ({"extra": 1}, "unknown")):  # fmt: skip
         with pytest.raises(ValueError, match=message):
             loading.PolicyRecord.from_json({**good, **change}, "x.json")
     with pytest.raises(ValueError, match="lacks"):
