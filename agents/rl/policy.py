@@ -219,12 +219,8 @@ def _replacements(
         if key in custom:
             continue
         if key in _SCHEDULES and (pickled or key == "lr_schedule"):
-            if key == "lr_schedule":
-                rate = _constant(fields.get("learning_rate"))
-                custom[key] = FloatSchedule(_constant(value.get("value_schedule", value))
-                                            if isinstance(value, dict) else rate)  # fmt: skip
-            else:
-                custom[key] = FloatSchedule(_constant(value.get("value_schedule")))
+            recorded = value.get("value_schedule") if pickled else value
+            custom[key] = FloatSchedule(_constant(recorded))
         elif not pickled:
             continue
         elif key in _DROPPED:

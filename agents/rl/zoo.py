@@ -200,9 +200,11 @@ def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
             raise ValueError(f"--hyperparams {item!r}: no value after ':'")
         try:
             parsed = yaml.safe_load(text)
-        except (yaml.YAMLError, ValueError, TypeError, NotImplementedError) as exc:
+        except Exception as exc:  # safe_load runs no code: any failure is a bad value
+            # (ConstructorError for tags, KeyError for `!!bool x`, ValueError, ...)
             raise ValueError(
-                f"--hyperparams {item!r}: not a plain YAML value (tags are not allowed): {exc}"
+                f"--hyperparams {item!r}: not a plain YAML value (tags are not allowed): "
+                f"{type(exc).__name__}: {exc}"
             ) from exc
         value = _plain(_number(parsed), item)
         out[key] = check_zoo_entry(key, value, f"--hyperparams {item!r}")

@@ -35,6 +35,8 @@ def test_overrides_parse_plain_values():
         ("n_steps:!!python/object/apply:os.system [echo]", "tags are not allowed"),
         ("n_steps:!!binary AAAA=", "a bytes is not supported"),
         ("gamma:!!float abc", "tags are not allowed"),
+        ("normalize:!!bool x", "tags are not allowed"),
+        ("gamma:=", "tags are not allowed"),
         ("n_steps: [1, 2", "not a plain YAML value"),
         ("learning_rate:.inf", "not a finite number"),
         ("learning_rate:2020-01-01", "a date is not supported"),
