@@ -186,9 +186,23 @@ def sha256_hex(data: bytes) -> str:
 
 
 def preview_spacing_s(env: Any) -> float:
-    """Time between the preview points of an annav-gym env's observation [s]."""
-    base: Any = env.unwrapped if hasattr(env, "unwrapped") else env
-    return float(base.task.stride * base.control_dt)
+    """Time between the preview points of an annav-gym env's observation [s].
+
+    Any annav-gym env: single or vector, wrapped by gymnasium or SB3 (``venv`` chains).
+
+    Raises:
+        ValueError: Not an annav-gym env.
+    """
+    obj = env
+    for _ in range(16):
+        base: Any = getattr(obj, "unwrapped", obj)
+        task = getattr(base, "task", None) or getattr(getattr(base, "core", None), "task", None)
+        if task is not None and hasattr(task, "stride") and hasattr(base, "control_dt"):
+            return float(task.stride * base.control_dt)
+        obj = getattr(base, "venv", None)
+        if obj is None:
+            break
+    raise ValueError(f"{env!r} is not an annav-gym env (no task with a preview stride)")
 
 
 def stem_of(path: Path | str) -> Path:

@@ -21,7 +21,7 @@ from agents.base import AgentContext
 from agents.rl import loading
 from agents.rl.loading import add_policy_record, load_agent, preview_spacing_s, read_record
 from agents.rl.policy import SERIALIZED, SB3Agent, load_model
-from agents.rl.residual import ResidualAgent
+from agents.rl.residual import ResidualAgent, policy_context
 from annav_gym.envs.task import TaskConfig
 
 SHIPPED = {"ppo": sb3.PPO, "sac": sb3.SAC, "ppo_residual": sb3.PPO}
@@ -83,40 +83,64 @@ def _observations(normalizer, n=300, seed=0):
     return normalizer.mean + np.sqrt(normalizer.var) * rng.normal(size=(n, normalizer.mean.size))
 
 
-def test_poisoned_serialized_fields_execute_nothing(tmp_path):
+@pytest.mark.parametrize("stem", sorted(SHIPPED))
+def test_poisoned_serialized_fields_execute_nothing(tmp_path, stem):
     """Every pickled field carries a live payload (SB3's own reader runs each one); our
     loader runs none of them and the policy still acts as the original."""
     env, ctx = _context()
-    stem = _copy_policy("ppo", tmp_path, "mine")
+    mine = _copy_policy(stem, tmp_path, "mine")
     markers, control = tmp_path / "markers", tmp_path / "control"
     markers.mkdir(), control.mkdir()
-    poisoned, _ = _poison_fields(stem.with_suffix(".zip"), markers)
-    _, control_text = _poison_fields(_copy_policy("ppo", tmp_path, "ctl").with_suffix(".zip"),
+    poisoned, _ = _poison_fields(mine.with_suffix(".zip"), markers)
+    _, control_text = _poison_fields(_copy_policy(stem, tmp_path, "ctl").with_suffix(".zip"),
                                      control)  # fmt: skip
     assert len(poisoned) >= 8  # the policy class, the spaces, schedules, buffers, ...
     json_to_data(control_text)  # positive control: SB3's reader unpickles every field
     assert sorted(p.name for p in control.iterdir()) == sorted(poisoned)
 
-    record = read_record(stem)  # the shipped record: its digest no longer matches
+    shipped = read_record(mine)  # the shipped record: its digest no longer matches
     with pytest.raises(ValueError, match="does not match its recorded digest"):
-        load_agent(stem, ctx)
+        load_agent(mine, ctx)
     add_policy_record(
-        stem,
+        mine,
         ctx,
-        algo="ppo",
-        residual=False,
-        residual_scale=None,
+        algo=shipped.algo,
+        residual=shipped.residual,
+        residual_scale=shipped.residual_scale,
         preview_dt_s=preview_spacing_s(env),
     )  # the user vouches for the file
-    agent = load_agent(stem, ctx)
-    plain = SB3Agent(ctx, stem.with_suffix(".zip"))
-    reference = load_agent(loading.SHIPPED / "ppo", ctx)
+    agent = load_agent(mine, ctx)
+    plain = SB3Agent(ctx if not shipped.residual else policy_context(ctx), mine.with_suffix(".zip"))
+    reference = load_agent(loading.SHIPPED / stem, ctx)
     assert list(markers.iterdir()) == []  # 0 executions
-    obs = _observations(reference.normalizer)
+    policy = reference.policy if shipped.residual else reference
+    obs = _observations(policy.normalizer)[:, : len(ctx.obs_index)]
     u_ref = reference.predict(obs)[0]
     np.testing.assert_array_equal(agent.predict(obs)[0], u_ref)
-    np.testing.assert_array_equal(plain.predict(obs)[0], u_ref)
-    assert record.model_sha256 != read_record(stem).model_sha256
+    x = _observations(policy.normalizer)
+    np.testing.assert_array_equal(plain.predict(x)[0], policy.predict(x)[0])
+    assert shipped.model_sha256 != read_record(mine).model_sha256
+
+
+def test_replaced_shipped_zip_in_the_benchmark_executes_nothing(tmp_path, monkeypatch):
+    """The benchmark's ``ppo`` with a poisoned ``agents/models/ppo.zip``: no payload runs;
+    the agent is refused (digest) or, before the registry checks digests, loads."""
+    from benchmarks import agents as registry
+    from benchmarks.scenarios import get
+
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    for stem in SHIPPED:
+        _copy_policy(stem, tmp_path)
+    _poison_fields(tmp_path / "ppo.zip", markers)
+    monkeypatch.setattr(registry, "MODELS", tmp_path)
+    monkeypatch.setattr(loading, "SHIPPED", tmp_path.resolve())
+    _, ctx = _context()
+    try:
+        registry.make_agent("ppo", ctx, get("nominal-circle"))
+    except ValueError as exc:
+        assert "does not match its recorded digest" in str(exc)
+    assert list(markers.iterdir()) == []
 
 
 def test_unknown_pickled_field_and_pickled_weights_are_value_errors(tmp_path):
@@ -203,6 +227,20 @@ def test_policy_refuses_an_env_whose_columns_mean_something_else(env_kwargs, mes
     for stem in ("ppo", "ppo_residual"):
         with pytest.raises(ValueError, match=message):
             load_agent(loading.SHIPPED / stem, ctx, preview_dt_s=preview_spacing_s(env))
+
+
+def test_preview_spacing_is_read_through_wrappers():
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.rl.residual import ResidualVecEnv
+    from annav_gym.vector.sb3 import SB3TrackingVecEnv
+
+    task = TaskConfig(preview_dt_s=0.1)
+    venv = SB3TrackingVecEnv(2, normalize_actions=False, task=task)
+    assert preview_spacing_s(VecNormalize(ResidualVecEnv(venv))) == pytest.approx(0.1)
+    assert preview_spacing_s(gym.make("annav/Tracking-v0", control_dt=0.04)) == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="not an annav-gym env"):
+        preview_spacing_s(object())
 
 
 def test_loads_from_the_record_not_the_file_name(tmp_path):
