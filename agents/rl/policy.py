@@ -13,9 +13,10 @@ spaces, the schedules, buffers, ...), and unpickling runs whatever the file says
 such field through ``custom_objects`` (SB3 then never unpickles them): the policy class
 from the algorithm, the observation space from the shape the file records, the action
 space from the convention (``[-1, 1]^2``), schedules as constants; an unknown pickled
-field is a ``ValueError``. The weights (``*.pth``) are read by SB3 with
-``torch.load(weights_only=True)``, torch's restricted unpickler that builds tensors and
-plain containers only. The normalisation is read with ``np.load(allow_pickle=False)``.
+field is a ``ValueError``. The weights (``*.pth``) are first read with
+``torch.load(weights_only=True)`` (torch's restricted unpickler: tensors and plain
+containers only; :func:`check_weights`), then by SB3 (which does the same). The
+normalisation is read with ``np.load(allow_pickle=False)``.
 """
 
 from __future__ import annotations
@@ -242,6 +243,37 @@ def _replacements(
     return custom
 
 
+def check_weights(raw: bytes, name: str) -> None:
+    """Read every ``*.pth`` member of an SB3 zip with torch's restricted unpickler.
+
+    Content that ``torch.load(weights_only=True)`` accepts holds only tensors and plain
+    containers, so whatever SB3 then does with it builds nothing else (whichever SB3
+    version). torch before 2.6 could be made to run code even so (CVE-2025-32434).
+
+    Raises:
+        ValueError: torch older than 2.6, or a member that is not plain weights.
+    """
+    import torch
+
+    major, minor = (int(v) for v in torch.__version__.split(".")[:2])
+    if (major, minor) < (2, 6):
+        raise ValueError(
+            f"refusing to read {name} with torch {torch.__version__}: its weights-only "
+            "loader can run code (CVE-2025-32434); install torch >= 2.6"
+        )
+    with zipfile.ZipFile(io.BytesIO(raw)) as archive:
+        for member in archive.namelist():
+            if not member.endswith(".pth"):
+                continue
+            try:
+                torch.load(io.BytesIO(archive.read(member)), map_location="cpu", weights_only=True)
+            except Exception as exc:  # the restricted unpickler's refusals, corrupt data
+                raise ValueError(
+                    f"{name}: {member} is not plain weights (torch.load(weights_only=True) "
+                    f"refused it): {type(exc).__name__}: {exc}"
+                ) from exc
+
+
 def load_model(
     path: Path | str,
     algo: str | None = None,
@@ -275,6 +307,7 @@ def load_model(
         raise ValueError(f"{name} holds a {file_algo} model, not {algo}")
     cls: Any = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[file_algo]
     custom = _replacements(cls, fields, name, policy_kwargs)
+    check_weights(raw, name)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -159,7 +159,7 @@ def test_unknown_pickled_field_and_pickled_weights_are_value_errors(tmp_path):
     buf = io.BytesIO()
     torch.save({"x": Payload(markers / "weights")}, buf)
     _rewrite_zip(stem.with_suffix(".zip"), {"pytorch_variables.pth": buf.getvalue()})
-    with pytest.raises(ValueError, match="weights.zip: not a loadable ppo"):
+    with pytest.raises(ValueError, match="weights.zip: pytorch_variables.pth is not plain weights"):
         load_model(stem.with_suffix(".zip"))
     torch.load(io.BytesIO(buf.getvalue()), weights_only=False)  # the payload is live
     assert [p.name for p in markers.iterdir()] == ["weights"]
