@@ -11,7 +11,6 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from annav_gym import __version__
 
@@ -44,28 +43,6 @@ def parse_seeds(text: str) -> list[int]:
     if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
         raise argparse.ArgumentTypeError(f"seeds must be distinct integers >= 0, got {text!r}")
     return seeds
-
-
-def parse_hyperparams(items: Sequence[str]) -> dict[str, Any]:
-    """Parse rl-zoo3-style overrides: ``["learning_rate:1e-4"]`` -> ``{"learning_rate": 1e-4}``.
-
-    Values are read as YAML scalars (and numbers such as ``1e-4`` as floats).
-    """
-    import yaml
-
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition(":")
-        if not sep or not key:
-            raise ValueError(f"--hyperparams takes KEY:VALUE items, got {item!r}")
-        parsed = yaml.safe_load(value)
-        if isinstance(parsed, str):  # PyYAML reads 1e-4 as a string
-            try:
-                parsed = float(parsed)
-            except ValueError:
-                pass
-        out[key] = parsed
-    return out
 
 
 def _names(values: list[str] | None, option: str) -> list[str]:
@@ -172,6 +149,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from agents.rl.zoo import parse_overrides
     from benchmarks.train import TrainConfig, train
 
     optional = {"residual_scale": args.residual_scale, "torch_threads": args.torch_threads}
@@ -184,7 +162,7 @@ def _train(args: argparse.Namespace) -> int:
         out_dir=_out_dir(args.out, "results/train"),
         eval_every=args.eval_every,
         progress=not args.no_progress,
-        hyperparams=parse_hyperparams(args.hyperparams),
+        hyperparams=parse_overrides(args.hyperparams),
         **given,  # the others keep TrainConfig's defaults
     )
     summary = train(config)

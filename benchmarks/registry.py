@@ -84,17 +84,6 @@ def _two_level(velocity_loop: str, feedforward: str) -> Callable[[AgentContext, 
     return factory
 
 
-def _load_policy(stem: Path, ctx: AgentContext, base_config: Any) -> Agent:
-    """A shipped SB3 policy: plain or residual (on the paper agent with ``base_config``)."""
-    from agents.rl.policy import SB3Agent
-    from agents.rl.residual import ResidualAgent
-
-    zip_path = Path(f"{stem}.zip")
-    if stem.name.endswith("_residual"):
-        return ResidualAgent.from_files(ctx, zip_path, base_config=base_config)
-    return SB3Agent(ctx, zip_path)
-
-
 def _sb3(stem: str) -> Callable[[AgentContext, Scenario], Agent]:
     def factory(ctx: AgentContext, scenario: Scenario) -> Agent:
         path = MODELS / f"{stem}.zip"
@@ -103,7 +92,10 @@ def _sb3(stem: str) -> Callable[[AgentContext, Scenario], Agent]:
                 f"the {stem} policy is not shipped ({path} missing); train it with "
                 f"annav-bench train (see agents/models/README.md)"
             )
-        return _load_policy(MODELS / stem, ctx, paper_config(scenario))
+        from agents.rl.loading import load_agent
+
+        agent: Agent = load_agent(MODELS / stem, ctx, paper_config(scenario))
+        return agent
 
     factory.__qualname__ = f"sb3[{stem}]"
     return factory

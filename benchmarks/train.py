@@ -13,9 +13,7 @@ the learning curve (CSV + PNG) and a JSON summary (steps, wall time, seed, metri
 
 from __future__ import annotations
 
-import ast
 import csv
-import inspect
 import json
 import time
 from dataclasses import asdict, dataclass, field
@@ -24,20 +22,17 @@ from typing import Any
 
 import numpy as np
 
-import agents.rl
 from agents.base import AgentContext
+from agents.rl.loading import policy_record, preview_spacing_s
 from agents.rl.policy import ALGOS, ObsNormalizer, SB3Agent
 from agents.rl.residual import DEFAULT_SCALE
+from agents.rl.zoo import load_hyperparams, parse_policy_kwargs, validate_hyperparams
 from benchmarks.episode import rollout
 from benchmarks.scenarios import get
 
-HYPERPARAMS = Path(agents.rl.__file__).parent / "hyperparams"
-ENV_ID = "annav/TrackingRandom-v0"
 VALIDATION = (("nominal-figure-eight", 1000), ("nominal-circle", 1001), ("payload-x2", 1002),
               ("nominal-random-spline", 1003))  # fmt: skip
 """Validation episodes (scenario, seed): seeds no benchmark run uses."""
-ZOO_KEYS = {"n_envs", "n_timesteps", "normalize", "policy"}
-"""rl-zoo3 entries that are not arguments of the algorithm's constructor."""
 
 
 @dataclass(frozen=True)
@@ -95,39 +90,6 @@ class TrainConfig:
         return self.name or (f"{self.algo}_residual" if self.residual else self.algo)
 
 
-def load_hyperparams(algo: str, env_id: str = ENV_ID) -> dict[str, Any]:
-    """The rl-zoo3-format entry of ``env_id`` in ``hyperparams/<algo>.yml``."""
-    import yaml
-
-    data = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text())
-    if env_id not in data:
-        raise ValueError(f"{algo}.yml has no entry for {env_id}; it has {sorted(data)}")
-    return dict(data[env_id])
-
-
-def _policy_kwargs(value: Any) -> dict[str, Any]:
-    """rl-zoo3 writes ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``: parse it safely."""
-    if isinstance(value, dict) or value is None:
-        return dict(value or {})
-    parsed = _literal(ast.parse(str(value), mode="eval").body)
-    if not isinstance(parsed, dict):
-        raise ValueError(f"policy_kwargs must look like dict(...), got {value!r}")
-    return parsed
-
-
-def _literal(node: ast.expr) -> Any:
-    """Literals, nested ``dict(k=v)`` calls and ``nn.<Activation>`` names; nothing else."""
-    if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "dict" and not node.args:
-        return {str(kw.arg): _literal(kw.value) for kw in node.keywords}
-    if isinstance(node, ast.Attribute) and getattr(node.value, "id", "") == "nn":
-        import torch.nn as nn
-
-        return getattr(nn, node.attr)
-    if isinstance(node, ast.List):
-        return [_literal(e) for e in node.elts]
-    return ast.literal_eval(node)
-
-
 def validate(
     agent_factory: Any, episodes: tuple[tuple[str, int], ...] = VALIDATION, steps: int = 1500
 ) -> dict[str, float]:
@@ -168,19 +130,14 @@ def train(config: TrainConfig) -> dict[str, Any]:
     from agents.rl.residual import ResidualAgent, policy_context
 
     algo_cls: Any = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[config.algo]
-    allowed = (set(inspect.signature(algo_cls).parameters) | ZOO_KEYS) - {"env"}
-    unknown = sorted(set(config.hyperparams) - allowed)
-    if unknown:
-        raise ValueError(
-            f"unknown {config.algo} hyperparameters {unknown}; allowed: {sorted(allowed)}"
-        )
-    hp = load_hyperparams(config.algo)
-    hp.update(config.hyperparams)
+    hp = validate_hyperparams(config.algo, {**load_hyperparams(config.algo),
+                                            **config.hyperparams})  # fmt: skip
     n_envs, normalize = int(hp.pop("n_envs", 8)), bool(hp.pop("normalize", True))
     steps = int(config.steps or hp.pop("n_timesteps"))
     hp.pop("n_timesteps", None)
     policy = hp.pop("policy", "MlpPolicy")
-    hp["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
+    zoo_policy_kwargs = hp.get("policy_kwargs")
+    hp["policy_kwargs"] = parse_policy_kwargs(zoo_policy_kwargs)
     out = Path(config.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(config.torch_threads)
@@ -256,7 +213,15 @@ def train(config: TrainConfig) -> dict[str, Any]:
                           for k, v in asdict(config).items()},
                "hyperparams": {k: repr(v) for k, v in hp.items()}, "n_envs": n_envs,
                "steps": int(model.num_timesteps), "wall_time_s": time.perf_counter() - t0,
-               "best": best, "model": str(model_path)}  # fmt: skip
+               "best": best, "model": str(model_path),
+               "policy": policy_record(AgentContext.from_env(venv), algo=config.algo,
+                                       residual=config.residual,
+                                       residual_scale=config.residual_scale,
+                                       preview_dt_s=preview_spacing_s(venv),
+                                       model_path=model_path,
+                                       norm_path=norm_path if normalize else None,
+                                       policy_kwargs=None if zoo_policy_kwargs is None
+                                       else str(zoo_policy_kwargs))}  # fmt: skip
     _plot_curve(out / f"{config.stem}_curve.png", curve)  # the CSV is written per validation
     (out / f"{config.stem}.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

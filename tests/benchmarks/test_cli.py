@@ -3,6 +3,7 @@ import sys
 
 import pytest
 
+from agents.rl.zoo import parse_overrides
 from annav_gym import __version__
 from benchmarks import cli
 from benchmarks.perf import suite as perf
@@ -41,10 +42,10 @@ def test_perf_table_format():
 
 
 def test_hyperparams_overrides_parse_like_rl_zoo():
-    parsed = cli.parse_hyperparams(["learning_rate:1e-4", "n_epochs:5", "policy_kwargs:dict(a=1)"])
+    parsed = parse_overrides(["learning_rate:1e-4", "n_epochs:5", "policy_kwargs:dict(a=1)"])
     assert parsed == {"learning_rate": 1e-4, "n_epochs": 5, "policy_kwargs": "dict(a=1)"}
     with pytest.raises(ValueError, match="KEY:VALUE"):
-        cli.parse_hyperparams(["learning_rate=1e-4"])
+        parse_overrides(["learning_rate=1e-4"])
 
 
 def test_train_rejects_a_misspelt_hyperparameter(capsys):
