@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import AgentContext, as_batch
+from agents.base import AgentContext, BaseAgent
 
 ALGOS = ("ppo", "sac", "td3")
 SERIALIZED = ":serialized:"
@@ -325,7 +325,7 @@ def _single_thread_inference() -> None:
         torch.set_num_threads(1)
 
 
-class SB3Agent:
+class SB3Agent(BaseAgent):
     """An SB3 policy as an :class:`~agents.base.Agent` (volts out, raw observations in).
 
     Creating one sets torch to one intra-op thread in this process (see
@@ -355,8 +355,8 @@ class SB3Agent:
                 norm_path = path.with_suffix("").with_suffix(".norm.npz")
                 if norm_path.exists():
                     normalizer = ObsNormalizer.load(norm_path)
-        self.ctx, self.model, self.normalizer = context, model, normalizer
-        self.obs_dim = len(context.obs_index)
+        super().__init__(context)
+        self.model, self.normalizer = model, normalizer
         expected = getattr(getattr(model, "observation_space", None), "shape", None)
         if expected is not None and tuple(expected) != (self.obs_dim,):
             raise ValueError(
@@ -375,18 +375,7 @@ class SB3Agent:
         """What the network sees for a batch of env observations."""
         return self.normalizer(obs) if self.normalizer is not None else obs.astype(np.float32)
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
-        """SB3-style predict (see :class:`agents.base.Agent`)."""
-        obs, single = as_batch(observation, self.obs_dim)
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        """The policy's action in [-1, 1], in volts (stateless: nothing per episode)."""
         action, _ = self.model.predict(self.policy_input(obs), deterministic=deterministic)
-        u = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0) * self.ctx.v_max
-        return (u[0] if single else u), None
-
-    def reset(self) -> None:
-        """Stateless policy: nothing to reset."""
+        return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0) * self.ctx.v_max

@@ -23,7 +23,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
-from agents.base import AgentContext, as_batch
+from agents.base import AgentContext, BaseAgent
 from agents.paper import KanayamaPIDNeuralAgent, PaperAgentConfig
 from agents.rl.policy import SB3Agent
 
@@ -115,7 +115,7 @@ class ResidualVecEnv(VecEnvWrapper):
         return _augment(obs, self._u_base, self.v_max), reward, dones, infos
 
 
-class ResidualAgent:
+class ResidualAgent(BaseAgent):
     """Evaluation: the paper agent plus the trained residual policy.
 
     Args:
@@ -134,9 +134,10 @@ class ResidualAgent:
         scale: float = DEFAULT_SCALE,
         base_config: PaperAgentConfig | None = None,
     ) -> None:
-        self.ctx, self.policy, self.scale = context, policy, scale
+        super().__init__(context)
+        self.policy, self.scale = policy, scale
         self.base = KanayamaPIDNeuralAgent(context, base_config)
-        self.obs_dim = len(context.obs_index)
+        self._starts: np.ndarray | None = None  # episode starts for the paper agent
 
     @classmethod
     def from_files(
@@ -162,22 +163,14 @@ class ResidualAgent:
             )
         return agent
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
-        """SB3-style predict (see :class:`agents.base.Agent`)."""
-        obs, single = as_batch(observation, self.obs_dim)
-        u_base, _ = self.base.predict(obs, episode_start=episode_start)
+    def _episode_start(self, mask: np.ndarray) -> None:
+        self._starts = mask.copy()  # the paper agent restarts them at its next predict
+
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        """The paper agent's volts plus the scaled policy correction, clipped to V_max."""
+        u_base, _ = self.base.predict(obs, episode_start=self._starts)
+        self._starts = None
         a, _ = self.policy.predict(
             _augment(obs, u_base, self.ctx.v_max), deterministic=deterministic
         )
-        u = np.clip(u_base + self.scale * a, -self.ctx.v_max, self.ctx.v_max)
-        return (u[0] if single else u), None
-
-    def reset(self) -> None:
-        """Forget the paper agent's per-episode state."""
-        self.base.reset()
+        return np.clip(u_base + self.scale * a, -self.ctx.v_max, self.ctx.v_max)
