@@ -22,6 +22,12 @@ first, but ``W1``, ``b1`` are random (``init_std``): with a zero hidden layer al
 would be identical and tanh gradients would vanish. All robots start from the *same* draw, so
 robot ``n`` behaves the same whatever ``n_envs`` is.
 
+Error signal (issue #12, ``docs/neural_ff.md``): at a nearly constant input the update is an
+integrator of ``U_fb``, in series with the PID's own integrator; on slower robots that loop
+oscillated. The step therefore learns from a *phase-advanced* ``U_fb`` (``lead_steps``) and cuts
+its rate, per velocity mode, while ``U_fb`` keeps changing sign (``agreement_*``, ``rate_*``):
+still feedback-error learning with ``U_fb`` as the error signal.
+
 Leakage (sigma-modification, Ioannou & Kokotovic 1984): after the step ``p += lr * g`` every
 parameter leaks, ``p -= lr * leakage * p``. The error is bounded (``U_fb`` is bounded by the
 actuator limits) and so are the regressors (``|h| <= 1``, bounded ``xs``), hence ``|g| <= G``
@@ -75,6 +81,19 @@ class NeuralFFConfig:
             output layer's regressor (normalised LMS): the change of ``U_ff`` per update is
             then about ``learning_rate * U_fb`` whatever the input magnitude and hidden
             width, which keeps the learning loop stable on slower or weaker robots.
+        lead_steps: Phase lead of the error signal, in updates: the step uses
+            ``U_fb + lead_steps * (U_fb - U_fb_prev)``, a lead time ``lead_steps * dt``
+            (7 = 0.14 s at 0.02 s); finite >= 0 (0 learns from ``U_fb`` alone).
+        agreement_steps: Horizon (updates) of the averages behind the rate adaptation: per
+            robot and velocity mode ``[v, w]`` of the error, ``q = |mean(e)| / mean(|e|)``;
+            integer >= 0 (0 disables the adaptation: the rate stays ``learning_rate``).
+        agreement_threshold: ``q`` below which the error is called oscillating; in [0, 1].
+        rate_floor: Lowest step factor of a mode; in (0, 1].
+        rate_decrease: Relative cut of the factor per oscillating update; in [0, 1).
+        rate_recovery_steps: Updates for the factor to climb back from ``rate_floor`` to 1
+            while the error keeps its sign; integer >= 1.
+
+    See ``docs/neural_ff.md`` for why the lead and the rate adaptation are there (issue #12).
     """
 
     n_inputs: int
@@ -86,6 +105,12 @@ class NeuralFFConfig:
     init_std: float = 0.5
     seed: int = 0
     normalized: bool = False
+    lead_steps: float = 7.0
+    agreement_steps: int = 25
+    agreement_threshold: float = 0.2
+    rate_floor: float = 0.1
+    rate_decrease: float = 0.03
+    rate_recovery_steps: int = 150
 
     def __post_init__(self) -> None:
         for name, low in (("n_inputs", 1), ("hidden", 1), ("seed", 0)):
@@ -100,12 +125,27 @@ class NeuralFFConfig:
                 raise _invalid(f"input_scale[{k}]", s, "finite > 0")
         object.__setattr__(self, "input_scale", tuple(float(s) for s in scale))
         for name, zero_ok in (("output_scale", False), ("learning_rate", True),
-                              ("leakage", True), ("init_std", True)):  # fmt: skip
+                              ("leakage", True), ("init_std", True),
+                              ("lead_steps", True)):  # fmt: skip
             v = getattr(self, name)
             if not (_is_real(v) and math.isfinite(v) and (v > 0 or (zero_ok and v == 0))):
                 raise _invalid(name, v, "finite >= 0" if zero_ok else "finite > 0")
         if self.learning_rate * self.leakage > 1:
             raise _invalid("leakage", self.leakage, "learning_rate * leakage <= 1")
+        for name, low in (("agreement_steps", 0), ("rate_recovery_steps", 1)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low):
+                raise _invalid(name, v, f"integer >= {low}")
+        for name, lo, hi, allowed in (("agreement_threshold", 0.0, 1.0, "in [0, 1]"),
+                                      ("rate_floor", 0.0, 1.0, "in (0, 1]"),
+                                      ("rate_decrease", 0.0, 1.0, "in [0, 1)")):  # fmt: skip
+            v = getattr(self, name)
+            ok = _is_real(v) and lo <= v <= hi
+            ok = ok and not (name == "rate_floor" and v == 0) and not (
+                name == "rate_decrease" and v == 1
+            )
+            if not ok:
+                raise _invalid(name, v, allowed)
 
 
 def param_shapes(config: NeuralFFConfig) -> dict[str, tuple[int, ...]]:
@@ -190,6 +230,12 @@ class NeuralFeedforward:
         self._decay = 1.0 - config.learning_rate * config.leakage
         self._x_shape, self._u_shape = (n, i), (n, N_OUTPUTS)
         self._has_cache = False
+        # error-signal state: previous error (lead), per-mode rate factor and its averages
+        self._prev_e = np.zeros((N_OUTPUTS, n))
+        self._fresh = np.ones(n, dtype=bool)  # no previous error yet: no lead kick
+        self._rate = np.ones((N_OUTPUTS, n))
+        self._mean = np.zeros((N_OUTPUTS, n))
+        self._mag = np.zeros((N_OUTPUTS, n))
         self.load_state_dict(initial_parameters(config))  # also sets the initial state
 
     def _blocks(self, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -235,9 +281,11 @@ class NeuralFeedforward:
     def update(self, u_fb: np.ndarray, active: np.ndarray) -> None:
         """One feedback-error learning step with the activations of the last :meth:`forward`.
 
-        With ``e = lr * u_fb / output_scale``: ``W2 += e h^T``, ``b2 += e``, ``L += e xs^T``,
-        ``W1 += d xs^T``, ``b1 += d``, ``d = (W2^T e) * (1 - h^2)`` (``W2`` before the step);
-        then the leakage ``p *= 1 - lr * leakage``.
+        With ``e = lr * u_fb / output_scale``, phase-advanced ``e += lead_steps * (e - e_prev)``,
+        each velocity mode scaled by its rate factor (:attr:`rate_factor`), then optionally
+        normalised: ``W2 += e h^T``, ``b2 += e``, ``L += e xs^T``, ``W1 += d xs^T``,
+        ``b1 += d``, ``d = (W2^T e) * (1 - h^2)`` (``W2`` before the step); then the leakage
+        ``p *= 1 - lr * leakage``.
 
         Args:
             u_fb: Feedback command in volts, shape ``(n_envs, 2)``: the error signal.
@@ -260,6 +308,10 @@ class NeuralFeedforward:
         if not math.isfinite(e.sum()):
             raise ValueError("u_fb contains non-finite values for active robots")
         z, h, d, w2 = self._z, self.config.hidden, self._d, self._w2
+        if self.config.lead_steps:
+            e = self._lead(e, u_fb.T * self._fb_gain, all_active, active)
+        if self.config.agreement_steps:
+            e = self._adapt(e, active)
         if self.config.normalized:
             e = e / (1.0 + np.einsum("kn,kn->n", z, z))
         np.multiply(e[:, None, :], z[None], out=self._gwo)
@@ -273,19 +325,50 @@ class NeuralFeedforward:
         if self._decay != 1.0:
             self._theta *= self._decay if all_active else np.where(active, self._decay, 1.0)
 
+    def _lead(
+        self, e: np.ndarray, raw: np.ndarray, all_active: bool, active: np.ndarray
+    ) -> np.ndarray:
+        """``e + lead_steps * (raw - raw_prev)``: the phase-advanced error (2, N)."""
+        if self._fresh.any():
+            self._prev_e[:, self._fresh] = raw[:, self._fresh]
+            self._fresh[:] = False
+        lead = self.config.lead_steps * (raw - self._prev_e)
+        self._prev_e = raw
+        return e + (lead if all_active else np.where(active, lead, 0.0))
+
+    def _adapt(self, e: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """Scale each velocity mode of ``e`` (2, N) by its rate factor, then adapt it."""
+        c = self.config
+        em = np.stack([e[0] + e[1], e[1] - e[0]]) * 0.5  # wheels -> modes [v, w]
+        b, act = 1.0 / c.agreement_steps, active[None, :]
+        self._mean = np.where(act, self._mean + b * (em - self._mean), self._mean)
+        self._mag = np.where(act, self._mag + b * (np.abs(em) - self._mag), self._mag)
+        oscillating = np.abs(self._mean) < c.agreement_threshold * self._mag
+        down = np.maximum(c.rate_floor, self._rate * (1.0 - c.rate_decrease))
+        up = np.minimum(1.0, self._rate + (1.0 - c.rate_floor) / c.rate_recovery_steps)
+        self._rate = np.where(act, np.where(oscillating, down, up), self._rate)
+        em *= self._rate
+        return np.stack([em[0] - em[1], em[0] + em[1]])  # modes -> wheels
+
+    @property
+    def rate_factor(self) -> np.ndarray:
+        """Current step factor per robot and velocity mode ``[v, w]``, a copy ``(N, 2)``."""
+        return self._rate.T.copy()
+
     def reset(self, mask: np.ndarray | None = None) -> None:
-        """Restore :attr:`initial_state` ("cold" start per episode).
+        """Restore :attr:`initial_state` and the error-signal state ("cold" start per episode).
 
         Args:
             mask: Bool ``(n_envs,)``: the robots to reset; ``None`` resets all.
         """
         if mask is None:
-            self._theta[...] = self._theta0
-            return
+            mask = np.ones(self.n_envs, dtype=bool)
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != (self.n_envs,):
             raise ValueError(f"mask has shape {mask.shape}, expected {(self.n_envs,)}")
         self._theta[:, mask] = self._theta0[:, mask]
+        self._fresh[mask] = True
+        self._rate[:, mask], self._mean[:, mask], self._mag[:, mask] = 1.0, 0.0, 0.0
 
     @property
     def initial_state(self) -> dict[str, np.ndarray]:

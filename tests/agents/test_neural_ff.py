@@ -13,7 +13,10 @@ import pytest
 from agents.neural_ff import NeuralFeedforward, NeuralFFConfig, initial_parameters, param_shapes
 
 SCALE = (2.0, 1.0, 0.5, 4.0)
-CFG = NeuralFFConfig(n_inputs=4, input_scale=SCALE, output_scale=12.0, hidden=8)
+# the plain feedback-error step (no lead, no rate adaptation): what the torch twin implements
+CFG = NeuralFFConfig(
+    n_inputs=4, input_scale=SCALE, output_scale=12.0, hidden=8, lead_steps=0.0, agreement_steps=0
+)
 
 
 def cfg(**kw: Any) -> NeuralFFConfig:
