@@ -50,6 +50,8 @@ from typing import Any
 import numpy as np
 
 N_OUTPUTS = 2  # [U_l, U_r]
+_TO_MODES = np.array([[0.5, 0.5], [-0.5, 0.5]])  # wheels [l, r] -> velocity modes [v, w]
+_TO_WHEELS = np.array([[1.0, -1.0], [1.0, 1.0]])  # its inverse
 
 
 def _invalid(name: str, value: object, allowed: str) -> ValueError:
@@ -136,15 +138,12 @@ class NeuralFFConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low):
                 raise _invalid(name, v, f"integer >= {low}")
-        for name, lo, hi, allowed in (("agreement_threshold", 0.0, 1.0, "in [0, 1]"),
-                                      ("rate_floor", 0.0, 1.0, "in (0, 1]"),
-                                      ("rate_decrease", 0.0, 1.0, "in [0, 1)")):  # fmt: skip
+        ranges = (("agreement_threshold", lambda v: 0 <= v <= 1, "in [0, 1]"),
+                  ("rate_floor", lambda v: 0 < v <= 1, "in (0, 1]"),
+                  ("rate_decrease", lambda v: 0 <= v < 1, "in [0, 1)"))  # fmt: skip
+        for name, within, allowed in ranges:
             v = getattr(self, name)
-            ok = _is_real(v) and lo <= v <= hi
-            ok = ok and not (name == "rate_floor" and v == 0) and not (
-                name == "rate_decrease" and v == 1
-            )
-            if not ok:
+            if not (_is_real(v) and within(v)):
                 raise _invalid(name, v, allowed)
 
 
@@ -233,9 +232,12 @@ class NeuralFeedforward:
         # error-signal state: previous error (lead), per-mode rate factor and its averages
         self._prev_e = np.zeros((N_OUTPUTS, n))
         self._fresh = np.ones(n, dtype=bool)  # no previous error yet: no lead kick
+        self._any_fresh = True
         self._rate = np.ones((N_OUTPUTS, n))
-        self._mean = np.zeros((N_OUTPUTS, n))
-        self._mag = np.zeros((N_OUTPUTS, n))
+        self._stats = np.zeros((2 * N_OUTPUTS, n))  # running [mean(e); mean(|e|)] per mode
+        self._target, self._tmp4 = np.zeros((2 * N_OUTPUTS, n)), np.zeros((2 * N_OUTPUTS, n))
+        self._raw, self._tmp = np.zeros((N_OUTPUTS, n)), np.zeros((N_OUTPUTS, n))
+        self._osc = np.zeros((N_OUTPUTS, n), dtype=bool)
         self.load_state_dict(initial_parameters(config))  # also sets the initial state
 
     def _blocks(self, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -309,9 +311,11 @@ class NeuralFeedforward:
             raise ValueError("u_fb contains non-finite values for active robots")
         z, h, d, w2 = self._z, self.config.hidden, self._d, self._w2
         if self.config.lead_steps:
-            e = self._lead(e, u_fb.T * self._fb_gain, all_active, active)
+            if not all_active:
+                np.multiply(u_fb.T, self._fb_gain, out=self._raw)
+            e = self._lead(e, all_active, active)
         if self.config.agreement_steps:
-            e = self._adapt(e, active)
+            e = self._adapt(e, all_active, active)
         if self.config.normalized:
             e = e / (1.0 + np.einsum("kn,kn->n", z, z))
         np.multiply(e[:, None, :], z[None], out=self._gwo)
@@ -325,30 +329,43 @@ class NeuralFeedforward:
         if self._decay != 1.0:
             self._theta *= self._decay if all_active else np.where(active, self._decay, 1.0)
 
-    def _lead(
-        self, e: np.ndarray, raw: np.ndarray, all_active: bool, active: np.ndarray
-    ) -> np.ndarray:
-        """``e + lead_steps * (raw - raw_prev)``: the phase-advanced error (2, N)."""
-        if self._fresh.any():
+    def _lead(self, e: np.ndarray, all_active: bool, active: np.ndarray) -> np.ndarray:
+        """``e + lead_steps * (e - e_prev)`` in place: the phase-advanced error (2, N)."""
+        raw = e if all_active else self._raw  # the error of every robot, active or not
+        if self._any_fresh:
             self._prev_e[:, self._fresh] = raw[:, self._fresh]
-            self._fresh[:] = False
-        lead = self.config.lead_steps * (raw - self._prev_e)
-        self._prev_e = raw
-        return e + (lead if all_active else np.where(active, lead, 0.0))
+            self._fresh[:], self._any_fresh = False, False
+        lead = np.subtract(raw, self._prev_e, out=self._tmp)
+        self._prev_e[...] = raw
+        t = self.config.lead_steps
+        lead *= t if all_active else np.where(active, t, 0.0)
+        e += lead
+        return e
 
-    def _adapt(self, e: np.ndarray, active: np.ndarray) -> np.ndarray:
+    def _adapt(self, e: np.ndarray, all_active: bool, active: np.ndarray) -> np.ndarray:
         """Scale each velocity mode of ``e`` (2, N) by its rate factor, then adapt it."""
-        c = self.config
-        em = np.stack([e[0] + e[1], e[1] - e[0]]) * 0.5  # wheels -> modes [v, w]
-        b, act = 1.0 / c.agreement_steps, active[None, :]
-        self._mean = np.where(act, self._mean + b * (em - self._mean), self._mean)
-        self._mag = np.where(act, self._mag + b * (np.abs(em) - self._mag), self._mag)
-        oscillating = np.abs(self._mean) < c.agreement_threshold * self._mag
-        down = np.maximum(c.rate_floor, self._rate * (1.0 - c.rate_decrease))
-        up = np.minimum(1.0, self._rate + (1.0 - c.rate_floor) / c.rate_recovery_steps)
-        self._rate = np.where(act, np.where(oscillating, down, up), self._rate)
-        em *= self._rate
-        return np.stack([em[0] - em[1], em[0] + em[1]])  # modes -> wheels
+        c, st, tmp, osc, rate = self.config, self._stats, self._tmp4, self._osc, self._rate
+        if not all_active:  # inactive robots keep their rate state exactly
+            saved = rate.copy(), st.copy()
+        target = self._target  # [e_v; e_w; |e_v|; |e_w|]
+        np.matmul(_TO_MODES, e, out=target[:2])
+        np.abs(target[:2], out=target[2:])
+        np.subtract(target, st, out=tmp)
+        tmp *= 1.0 / c.agreement_steps
+        st += tmp  # running mean of the mode errors and of their magnitudes
+        np.abs(st[:2], out=tmp[:2])
+        np.multiply(st[2:], c.agreement_threshold, out=tmp[2:])
+        np.less(tmp[:2], tmp[2:], out=osc)  # |mean(e)| < threshold * mean(|e|): oscillating
+        np.multiply(rate, 1.0 - c.rate_decrease, out=tmp[:2])
+        np.maximum(tmp[:2], c.rate_floor, out=tmp[:2])
+        rate += (1.0 - c.rate_floor) / c.rate_recovery_steps
+        np.minimum(rate, 1.0, out=rate)
+        np.copyto(rate, tmp[:2], where=osc)
+        if not all_active:
+            inactive = ~active
+            rate[:, inactive], st[:, inactive] = saved[0][:, inactive], saved[1][:, inactive]
+        target[:2] *= rate
+        return np.matmul(_TO_WHEELS, target[:2])
 
     @property
     def rate_factor(self) -> np.ndarray:
@@ -368,7 +385,8 @@ class NeuralFeedforward:
             raise ValueError(f"mask has shape {mask.shape}, expected {(self.n_envs,)}")
         self._theta[:, mask] = self._theta0[:, mask]
         self._fresh[mask] = True
-        self._rate[:, mask], self._mean[:, mask], self._mag[:, mask] = 1.0, 0.0, 0.0
+        self._any_fresh = bool(self._fresh.any())
+        self._rate[:, mask], self._stats[:, mask] = 1.0, 0.0
 
     @property
     def initial_state(self) -> dict[str, np.ndarray]:

@@ -344,6 +344,17 @@ def test_normalized_step_is_the_plain_step_scaled_by_the_regressor_norm() -> Non
         ("leakage", -1.0),
         ("leakage", math.inf),
         ("init_std", -0.1),
+        ("lead_steps", -1.0),
+        ("lead_steps", math.nan),
+        ("agreement_steps", -1),
+        ("agreement_steps", 2.5),
+        ("agreement_threshold", 1.5),
+        ("agreement_threshold", math.nan),
+        ("rate_floor", 0.0),
+        ("rate_floor", 1.1),
+        ("rate_decrease", 1.0),
+        ("rate_decrease", -0.1),
+        ("rate_recovery_steps", 0),
     ],
 )
 def test_config_validation_names_the_field(field: str, value: object) -> None:
