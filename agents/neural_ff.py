@@ -30,13 +30,15 @@ still feedback-error learning with ``U_fb`` as the error signal.
 
 Leakage (sigma-modification, Ioannou & Kokotovic 1984): after the step ``p += lr * g`` every
 parameter leaks, ``p -= lr * leakage * p``. The error is bounded (``U_fb`` is bounded by the
-actuator limits) and so are the regressors (``|h| <= 1``, bounded ``xs``), hence ``|g| <= G``
+actuator limits, and the lead and the rate factor at most scale it by ``1 + 2 lead_steps``)
+and so are the regressors (``|h| <= 1``, bounded ``xs``), hence ``|g| <= G``
 and ``|p| <= max(|p0|, G / leakage)``: the weights cannot drift, overflow or become NaN.
 Non-finite inputs raise instead of silently poisoning the weights.
 
 Layout: the weights live in one packed ``(P, N)`` array with the robot axis *last*, so every
 elementwise operation runs over N contiguous values (fast for N = 1024), and a step is ~20
-numpy calls on preallocated buffers (fast for N = 1). The public API is robot-first.
+numpy calls on preallocated buffers plus one compiled loop for the error signal (fast for
+N = 1). The public API is robot-first.
 """
 
 from __future__ import annotations
@@ -47,11 +49,10 @@ from dataclasses import dataclass
 from os import PathLike
 from typing import Any
 
+import numba
 import numpy as np
 
 N_OUTPUTS = 2  # [U_l, U_r]
-_TO_MODES = np.array([[0.5, 0.5], [-0.5, 0.5]])  # wheels [l, r] -> velocity modes [v, w]
-_TO_WHEELS = np.array([[1.0, -1.0], [1.0, 1.0]])  # its inverse
 
 
 def _invalid(name: str, value: object, allowed: str) -> ValueError:
@@ -60,6 +61,44 @@ def _invalid(name: str, value: object, allowed: str) -> ValueError:
 
 def _is_real(v: object) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+
+
+@numba.njit(cache=True)
+def _shape_error(
+    e: np.ndarray, active: np.ndarray, fresh: np.ndarray, state: np.ndarray, p: np.ndarray
+) -> None:  # pragma: no cover - compiled (its behaviour is tested through update())
+    """Phase lead and per-mode rate adaptation of the error ``e`` (2, N), in place.
+
+    ``state`` rows: previous ``e`` (2), running mean of the mode errors (2) and of their
+    magnitudes (2), rate factors (2). ``p = [lead, blend, threshold, floor, keep, climb]``;
+    ``lead = 0`` disables the lead, ``blend = 0`` the adaptation. Inactive robots keep
+    ``e = 0`` and their state; their next active update has no lead (``fresh``).
+    """
+    lead, blend, threshold, floor, keep, climb = p[0], p[1], p[2], p[3], p[4], p[5]
+    for j in range(e.shape[1]):
+        if not active[j]:
+            fresh[j] = True
+            continue
+        e0, e1 = e[0, j], e[1, j]
+        if lead > 0.0:
+            p0, p1 = (e0, e1) if fresh[j] else (state[0, j], state[1, j])
+            fresh[j] = False
+            state[0, j], state[1, j] = e0, e1
+            e0, e1 = e0 + lead * (e0 - p0), e1 + lead * (e1 - p1)
+        if blend > 0.0:
+            v, w = 0.5 * (e0 + e1), 0.5 * (e1 - e0)  # velocity modes
+            state[2, j] += blend * (v - state[2, j])  # running mean of e ...
+            state[3, j] += blend * (w - state[3, j])
+            state[4, j] += blend * (abs(v) - state[4, j])  # ... and of |e|
+            state[5, j] += blend * (abs(w) - state[5, j])
+            for m in range(2):
+                if abs(state[2 + m, j]) < threshold * state[4 + m, j]:  # sign keeps changing
+                    state[6 + m, j] = max(floor, state[6 + m, j] * keep)
+                else:
+                    state[6 + m, j] = min(1.0, state[6 + m, j] + climb)
+            v, w = v * state[6, j], w * state[7, j]
+            e0, e1 = v - w, v + w
+        e[0, j], e[1, j] = e0, e1
 
 
 @dataclass(frozen=True)
@@ -229,15 +268,17 @@ class NeuralFeedforward:
         self._decay = 1.0 - config.learning_rate * config.leakage
         self._x_shape, self._u_shape = (n, i), (n, N_OUTPUTS)
         self._has_cache = False
-        # error-signal state: previous error (lead), per-mode rate factor and its averages
-        self._prev_e = np.zeros((N_OUTPUTS, n))
+        # error-signal state (see _shape_error): previous error, running means, rate factors
+        self._shape = np.zeros((8, n))
+        self._shape[6:] = 1.0
+        self._rate = self._shape[6:]  # (2, N) view
         self._fresh = np.ones(n, dtype=bool)  # no previous error yet: no lead kick
-        self._any_fresh = True
-        self._rate = np.ones((N_OUTPUTS, n))
-        self._stats = np.zeros((2 * N_OUTPUTS, n))  # running [mean(e); mean(|e|)] per mode
-        self._target, self._tmp4 = np.zeros((2 * N_OUTPUTS, n)), np.zeros((2 * N_OUTPUTS, n))
-        self._raw, self._tmp = np.zeros((N_OUTPUTS, n)), np.zeros((N_OUTPUTS, n))
-        self._osc = np.zeros((N_OUTPUTS, n), dtype=bool)
+        c = config
+        self._shaping = bool(c.lead_steps or c.agreement_steps)
+        self._shape_p = np.array([c.lead_steps, 1.0 / c.agreement_steps if c.agreement_steps
+                                  else 0.0, c.agreement_threshold, c.rate_floor,
+                                  1.0 - c.rate_decrease,
+                                  (1.0 - c.rate_floor) / c.rate_recovery_steps])  # fmt: skip
         self.load_state_dict(initial_parameters(config))  # also sets the initial state
 
     def _blocks(self, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -306,16 +347,17 @@ class NeuralFeedforward:
         if self._fb_gain == 0.0:
             return
         all_active = bool(active.all())
-        e = u_fb.T * self._fb_gain if all_active else np.where(active, u_fb.T, 0.0) * self._fb_gain
+        if all_active:
+            e = np.multiply(u_fb.T, self._fb_gain, order="C")
+        else:
+            e = np.ascontiguousarray(np.where(active, u_fb.T, 0.0) * self._fb_gain)
         if not math.isfinite(e.sum()):
             raise ValueError("u_fb contains non-finite values for active robots")
         z, h, d, w2 = self._z, self.config.hidden, self._d, self._w2
-        if self.config.lead_steps:
-            if not all_active:
-                np.multiply(u_fb.T, self._fb_gain, out=self._raw)
-            e = self._lead(e, all_active, active)
-        if self.config.agreement_steps:
-            e = self._adapt(e, all_active, active)
+        if self._shaping:
+            if active.dtype != np.bool_:
+                active = active.astype(bool)
+            _shape_error(e, active, self._fresh, self._shape, self._shape_p)
         if self.config.normalized:
             e = e / (1.0 + np.einsum("kn,kn->n", z, z))
         np.multiply(e[:, None, :], z[None], out=self._gwo)
@@ -328,44 +370,6 @@ class NeuralFeedforward:
         self._theta += self._grad
         if self._decay != 1.0:
             self._theta *= self._decay if all_active else np.where(active, self._decay, 1.0)
-
-    def _lead(self, e: np.ndarray, all_active: bool, active: np.ndarray) -> np.ndarray:
-        """``e + lead_steps * (e - e_prev)`` in place: the phase-advanced error (2, N)."""
-        raw = e if all_active else self._raw  # the error of every robot, active or not
-        if self._any_fresh:
-            self._prev_e[:, self._fresh] = raw[:, self._fresh]
-            self._fresh[:], self._any_fresh = False, False
-        lead = np.subtract(raw, self._prev_e, out=self._tmp)
-        self._prev_e[...] = raw
-        t = self.config.lead_steps
-        lead *= t if all_active else np.where(active, t, 0.0)
-        e += lead
-        return e
-
-    def _adapt(self, e: np.ndarray, all_active: bool, active: np.ndarray) -> np.ndarray:
-        """Scale each velocity mode of ``e`` (2, N) by its rate factor, then adapt it."""
-        c, st, tmp, osc, rate = self.config, self._stats, self._tmp4, self._osc, self._rate
-        if not all_active:  # inactive robots keep their rate state exactly
-            saved = rate.copy(), st.copy()
-        target = self._target  # [e_v; e_w; |e_v|; |e_w|]
-        np.matmul(_TO_MODES, e, out=target[:2])
-        np.abs(target[:2], out=target[2:])
-        np.subtract(target, st, out=tmp)
-        tmp *= 1.0 / c.agreement_steps
-        st += tmp  # running mean of the mode errors and of their magnitudes
-        np.abs(st[:2], out=tmp[:2])
-        np.multiply(st[2:], c.agreement_threshold, out=tmp[2:])
-        np.less(tmp[:2], tmp[2:], out=osc)  # |mean(e)| < threshold * mean(|e|): oscillating
-        np.multiply(rate, 1.0 - c.rate_decrease, out=tmp[:2])
-        np.maximum(tmp[:2], c.rate_floor, out=tmp[:2])
-        rate += (1.0 - c.rate_floor) / c.rate_recovery_steps
-        np.minimum(rate, 1.0, out=rate)
-        np.copyto(rate, tmp[:2], where=osc)
-        if not all_active:
-            inactive = ~active
-            rate[:, inactive], st[:, inactive] = saved[0][:, inactive], saved[1][:, inactive]
-        target[:2] *= rate
-        return np.matmul(_TO_WHEELS, target[:2])
 
     @property
     def rate_factor(self) -> np.ndarray:
@@ -385,8 +389,7 @@ class NeuralFeedforward:
             raise ValueError(f"mask has shape {mask.shape}, expected {(self.n_envs,)}")
         self._theta[:, mask] = self._theta0[:, mask]
         self._fresh[mask] = True
-        self._any_fresh = bool(self._fresh.any())
-        self._rate[:, mask], self._stats[:, mask] = 1.0, 0.0
+        self._shape[:6, mask], self._rate[:, mask] = 0.0, 1.0
 
     @property
     def initial_state(self) -> dict[str, np.ndarray]:

@@ -87,3 +87,16 @@ def test_inactive_robots_keep_their_rate_state_and_reset_restores_it() -> None:
     np.testing.assert_array_equal(a.rate_factor[1], [1.0, 1.0])  # robot 1 never learnt
     a.reset(np.array([True, False]))
     np.testing.assert_array_equal(a.rate_factor, np.ones((2, 2)))
+
+
+def test_no_lead_kick_after_a_learning_pause() -> None:
+    """An inactive (saturated) update pauses learning; the next one starts the lead afresh."""
+    rng = np.random.default_rng(1)
+    u = [rng.normal(0.0, 2.0, (1, 2)) for _ in range(4)]
+    lead, plain = net(lead_steps=2.0), net()
+    run(lead, u[:2])
+    run(lead, [u[2]], active=np.array([False]))
+    run(lead, [u[3]])
+    run(plain, [u[0], u[1] + 2.0 * (u[1] - u[0]), u[3]])
+    for k, v in lead.state_dict().items():
+        np.testing.assert_allclose(v, plain.state_dict()[k], rtol=1e-12, atol=1e-15, err_msg=k)
