@@ -22,15 +22,23 @@ first, but ``W1``, ``b1`` are random (``init_std``): with a zero hidden layer al
 would be identical and tanh gradients would vanish. All robots start from the *same* draw, so
 robot ``n`` behaves the same whatever ``n_envs`` is.
 
+Error signal (issue #12, ``docs/neural_ff.md``): at a nearly constant input the update is an
+integrator of ``U_fb``, in series with the PID's own integrator; on slower robots that loop
+oscillated. The step therefore learns from a *phase-advanced* ``U_fb`` (``lead_steps``) and cuts
+its rate, per velocity mode, while ``U_fb`` keeps changing sign (``agreement_*``, ``rate_*``):
+still feedback-error learning with ``U_fb`` as the error signal.
+
 Leakage (sigma-modification, Ioannou & Kokotovic 1984): after the step ``p += lr * g`` every
 parameter leaks, ``p -= lr * leakage * p``. The error is bounded (``U_fb`` is bounded by the
-actuator limits) and so are the regressors (``|h| <= 1``, bounded ``xs``), hence ``|g| <= G``
+actuator limits, and the lead and the rate factor at most scale it by ``1 + 2 lead_steps``)
+and so are the regressors (``|h| <= 1``, bounded ``xs``), hence ``|g| <= G``
 and ``|p| <= max(|p0|, G / leakage)``: the weights cannot drift, overflow or become NaN.
 Non-finite inputs raise instead of silently poisoning the weights.
 
 Layout: the weights live in one packed ``(P, N)`` array with the robot axis *last*, so every
 elementwise operation runs over N contiguous values (fast for N = 1024), and a step is ~20
-numpy calls on preallocated buffers (fast for N = 1). The public API is robot-first.
+numpy calls on preallocated buffers plus one compiled loop for the error signal (fast for
+N = 1). The public API is robot-first.
 """
 
 from __future__ import annotations
@@ -41,6 +49,7 @@ from dataclasses import dataclass
 from os import PathLike
 from typing import Any
 
+import numba
 import numpy as np
 
 N_OUTPUTS = 2  # [U_l, U_r]
@@ -52,6 +61,44 @@ def _invalid(name: str, value: object, allowed: str) -> ValueError:
 
 def _is_real(v: object) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+
+
+@numba.njit(cache=True)
+def _shape_error(
+    e: np.ndarray, active: np.ndarray, fresh: np.ndarray, state: np.ndarray, p: np.ndarray
+) -> None:  # pragma: no cover - compiled (its behaviour is tested through update())
+    """Phase lead and per-mode rate adaptation of the error ``e`` (2, N), in place.
+
+    ``state`` rows: previous ``e`` (2), running mean of the mode errors (2) and of their
+    magnitudes (2), rate factors (2). ``p = [lead, blend, threshold, floor, keep, climb]``;
+    ``lead = 0`` disables the lead, ``blend = 0`` the adaptation. Inactive robots keep
+    ``e = 0`` and their state; their next active update has no lead (``fresh``).
+    """
+    lead, blend, threshold, floor, keep, climb = p[0], p[1], p[2], p[3], p[4], p[5]
+    for j in range(e.shape[1]):
+        if not active[j]:
+            fresh[j] = True
+            continue
+        e0, e1 = e[0, j], e[1, j]
+        if lead > 0.0:
+            p0, p1 = (e0, e1) if fresh[j] else (state[0, j], state[1, j])
+            fresh[j] = False
+            state[0, j], state[1, j] = e0, e1
+            e0, e1 = e0 + lead * (e0 - p0), e1 + lead * (e1 - p1)
+        if blend > 0.0:
+            v, w = 0.5 * (e0 + e1), 0.5 * (e1 - e0)  # velocity modes
+            state[2, j] += blend * (v - state[2, j])  # running mean of e ...
+            state[3, j] += blend * (w - state[3, j])
+            state[4, j] += blend * (abs(v) - state[4, j])  # ... and of |e|
+            state[5, j] += blend * (abs(w) - state[5, j])
+            for m in range(2):
+                if abs(state[2 + m, j]) < threshold * state[4 + m, j]:  # sign keeps changing
+                    state[6 + m, j] = max(floor, state[6 + m, j] * keep)
+                else:
+                    state[6 + m, j] = min(1.0, state[6 + m, j] + climb)
+            v, w = v * state[6, j], w * state[7, j]
+            e0, e1 = v - w, v + w
+        e[0, j], e[1, j] = e0, e1
 
 
 @dataclass(frozen=True)
@@ -75,6 +122,19 @@ class NeuralFFConfig:
             output layer's regressor (normalised LMS): the change of ``U_ff`` per update is
             then about ``learning_rate * U_fb`` whatever the input magnitude and hidden
             width, which keeps the learning loop stable on slower or weaker robots.
+        lead_steps: Phase lead of the error signal, in updates: the step uses
+            ``U_fb + lead_steps * (U_fb - U_fb_prev)``, a lead time ``lead_steps * dt``
+            (7 = 0.14 s at 0.02 s); finite >= 0 (0 learns from ``U_fb`` alone).
+        agreement_steps: Horizon (updates) of the averages behind the rate adaptation: per
+            robot and velocity mode ``[v, w]`` of the error, ``q = |mean(e)| / mean(|e|)``;
+            integer >= 0 (0 disables the adaptation: the rate stays ``learning_rate``).
+        agreement_threshold: ``q`` below which the error is called oscillating; in [0, 1].
+        rate_floor: Lowest step factor of a mode; in (0, 1].
+        rate_decrease: Relative cut of the factor per oscillating update; in [0, 1).
+        rate_recovery_steps: Updates for the factor to climb back from ``rate_floor`` to 1
+            while the error keeps its sign; integer >= 1.
+
+    See ``docs/neural_ff.md`` for why the lead and the rate adaptation are there (issue #12).
     """
 
     n_inputs: int
@@ -86,6 +146,12 @@ class NeuralFFConfig:
     init_std: float = 0.5
     seed: int = 0
     normalized: bool = False
+    lead_steps: float = 7.0
+    agreement_steps: int = 25
+    agreement_threshold: float = 0.2
+    rate_floor: float = 0.1
+    rate_decrease: float = 0.03
+    rate_recovery_steps: int = 150
 
     def __post_init__(self) -> None:
         for name, low in (("n_inputs", 1), ("hidden", 1), ("seed", 0)):
@@ -100,12 +166,24 @@ class NeuralFFConfig:
                 raise _invalid(f"input_scale[{k}]", s, "finite > 0")
         object.__setattr__(self, "input_scale", tuple(float(s) for s in scale))
         for name, zero_ok in (("output_scale", False), ("learning_rate", True),
-                              ("leakage", True), ("init_std", True)):  # fmt: skip
+                              ("leakage", True), ("init_std", True),
+                              ("lead_steps", True)):  # fmt: skip
             v = getattr(self, name)
             if not (_is_real(v) and math.isfinite(v) and (v > 0 or (zero_ok and v == 0))):
                 raise _invalid(name, v, "finite >= 0" if zero_ok else "finite > 0")
         if self.learning_rate * self.leakage > 1:
             raise _invalid("leakage", self.leakage, "learning_rate * leakage <= 1")
+        for name, low in (("agreement_steps", 0), ("rate_recovery_steps", 1)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low):
+                raise _invalid(name, v, f"integer >= {low}")
+        ranges = (("agreement_threshold", lambda v: 0 <= v <= 1, "in [0, 1]"),
+                  ("rate_floor", lambda v: 0 < v <= 1, "in (0, 1]"),
+                  ("rate_decrease", lambda v: 0 <= v < 1, "in [0, 1)"))  # fmt: skip
+        for name, within, allowed in ranges:
+            v = getattr(self, name)
+            if not (_is_real(v) and within(v)):
+                raise _invalid(name, v, allowed)
 
 
 def param_shapes(config: NeuralFFConfig) -> dict[str, tuple[int, ...]]:
@@ -190,6 +268,17 @@ class NeuralFeedforward:
         self._decay = 1.0 - config.learning_rate * config.leakage
         self._x_shape, self._u_shape = (n, i), (n, N_OUTPUTS)
         self._has_cache = False
+        # error-signal state (see _shape_error): previous error, running means, rate factors
+        self._shape = np.zeros((8, n))
+        self._shape[6:] = 1.0
+        self._rate = self._shape[6:]  # (2, N) view
+        self._fresh = np.ones(n, dtype=bool)  # no previous error yet: no lead kick
+        c = config
+        self._shaping = bool(c.lead_steps or c.agreement_steps)
+        self._shape_p = np.array([c.lead_steps, 1.0 / c.agreement_steps if c.agreement_steps
+                                  else 0.0, c.agreement_threshold, c.rate_floor,
+                                  1.0 - c.rate_decrease,
+                                  (1.0 - c.rate_floor) / c.rate_recovery_steps])  # fmt: skip
         self.load_state_dict(initial_parameters(config))  # also sets the initial state
 
     def _blocks(self, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -235,9 +324,11 @@ class NeuralFeedforward:
     def update(self, u_fb: np.ndarray, active: np.ndarray) -> None:
         """One feedback-error learning step with the activations of the last :meth:`forward`.
 
-        With ``e = lr * u_fb / output_scale``: ``W2 += e h^T``, ``b2 += e``, ``L += e xs^T``,
-        ``W1 += d xs^T``, ``b1 += d``, ``d = (W2^T e) * (1 - h^2)`` (``W2`` before the step);
-        then the leakage ``p *= 1 - lr * leakage``.
+        With ``e = lr * u_fb / output_scale``, phase-advanced ``e += lead_steps * (e - e_prev)``,
+        each velocity mode scaled by its rate factor (:attr:`rate_factor`), then optionally
+        normalised: ``W2 += e h^T``, ``b2 += e``, ``L += e xs^T``, ``W1 += d xs^T``,
+        ``b1 += d``, ``d = (W2^T e) * (1 - h^2)`` (``W2`` before the step); then the leakage
+        ``p *= 1 - lr * leakage``.
 
         Args:
             u_fb: Feedback command in volts, shape ``(n_envs, 2)``: the error signal.
@@ -256,10 +347,17 @@ class NeuralFeedforward:
         if self._fb_gain == 0.0:
             return
         all_active = bool(active.all())
-        e = u_fb.T * self._fb_gain if all_active else np.where(active, u_fb.T, 0.0) * self._fb_gain
+        if all_active:
+            e = np.multiply(u_fb.T, self._fb_gain, order="C")
+        else:
+            e = np.ascontiguousarray(np.where(active, u_fb.T, 0.0) * self._fb_gain)
         if not math.isfinite(e.sum()):
             raise ValueError("u_fb contains non-finite values for active robots")
         z, h, d, w2 = self._z, self.config.hidden, self._d, self._w2
+        if self._shaping:
+            if active.dtype != np.bool_:
+                active = active.astype(bool)
+            _shape_error(e, active, self._fresh, self._shape, self._shape_p)
         if self.config.normalized:
             e = e / (1.0 + np.einsum("kn,kn->n", z, z))
         np.multiply(e[:, None, :], z[None], out=self._gwo)
@@ -273,19 +371,25 @@ class NeuralFeedforward:
         if self._decay != 1.0:
             self._theta *= self._decay if all_active else np.where(active, self._decay, 1.0)
 
+    @property
+    def rate_factor(self) -> np.ndarray:
+        """Current step factor per robot and velocity mode ``[v, w]``, a copy ``(N, 2)``."""
+        return self._rate.T.copy()
+
     def reset(self, mask: np.ndarray | None = None) -> None:
-        """Restore :attr:`initial_state` ("cold" start per episode).
+        """Restore :attr:`initial_state` and the error-signal state ("cold" start per episode).
 
         Args:
             mask: Bool ``(n_envs,)``: the robots to reset; ``None`` resets all.
         """
         if mask is None:
-            self._theta[...] = self._theta0
-            return
+            mask = np.ones(self.n_envs, dtype=bool)
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != (self.n_envs,):
             raise ValueError(f"mask has shape {mask.shape}, expected {(self.n_envs,)}")
         self._theta[:, mask] = self._theta0[:, mask]
+        self._fresh[mask] = True
+        self._shape[:6, mask], self._rate[:, mask] = 0.0, 1.0
 
     @property
     def initial_state(self) -> dict[str, np.ndarray]:

@@ -13,7 +13,10 @@ import pytest
 from agents.neural_ff import NeuralFeedforward, NeuralFFConfig, initial_parameters, param_shapes
 
 SCALE = (2.0, 1.0, 0.5, 4.0)
-CFG = NeuralFFConfig(n_inputs=4, input_scale=SCALE, output_scale=12.0, hidden=8)
+# the plain feedback-error step (no lead, no rate adaptation): what the torch twin implements
+CFG = NeuralFFConfig(
+    n_inputs=4, input_scale=SCALE, output_scale=12.0, hidden=8, lead_steps=0.0, agreement_steps=0
+)
 
 
 def cfg(**kw: Any) -> NeuralFFConfig:
@@ -341,6 +344,17 @@ def test_normalized_step_is_the_plain_step_scaled_by_the_regressor_norm() -> Non
         ("leakage", -1.0),
         ("leakage", math.inf),
         ("init_std", -0.1),
+        ("lead_steps", -1.0),
+        ("lead_steps", math.nan),
+        ("agreement_steps", -1),
+        ("agreement_steps", 2.5),
+        ("agreement_threshold", 1.5),
+        ("agreement_threshold", math.nan),
+        ("rate_floor", 0.0),
+        ("rate_floor", 1.1),
+        ("rate_decrease", 1.0),
+        ("rate_decrease", -0.1),
+        ("rate_recovery_steps", 0),
     ],
 )
 def test_config_validation_names_the_field(field: str, value: object) -> None:
