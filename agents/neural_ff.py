@@ -49,8 +49,9 @@ from dataclasses import dataclass
 from os import PathLike
 from typing import Any
 
-import numba
 import numpy as np
+
+from agents.neural_ff_signal import shape_error
 
 N_OUTPUTS = 2  # [U_l, U_r]
 
@@ -61,44 +62,6 @@ def _invalid(name: str, value: object, allowed: str) -> ValueError:
 
 def _is_real(v: object) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
-
-
-@numba.njit(cache=True)
-def _shape_error(
-    e: np.ndarray, active: np.ndarray, fresh: np.ndarray, state: np.ndarray, p: np.ndarray
-) -> None:  # pragma: no cover - compiled (its behaviour is tested through update())
-    """Phase lead and per-mode rate adaptation of the error ``e`` (2, N), in place.
-
-    ``state`` rows: previous ``e`` (2), running mean of the mode errors (2) and of their
-    magnitudes (2), rate factors (2). ``p = [lead, blend, threshold, floor, keep, climb]``;
-    ``lead = 0`` disables the lead, ``blend = 0`` the adaptation. Inactive robots keep
-    ``e = 0`` and their state; their next active update has no lead (``fresh``).
-    """
-    lead, blend, threshold, floor, keep, climb = p[0], p[1], p[2], p[3], p[4], p[5]
-    for j in range(e.shape[1]):
-        if not active[j]:
-            fresh[j] = True
-            continue
-        e0, e1 = e[0, j], e[1, j]
-        if lead > 0.0:
-            p0, p1 = (e0, e1) if fresh[j] else (state[0, j], state[1, j])
-            fresh[j] = False
-            state[0, j], state[1, j] = e0, e1
-            e0, e1 = e0 + lead * (e0 - p0), e1 + lead * (e1 - p1)
-        if blend > 0.0:
-            v, w = 0.5 * (e0 + e1), 0.5 * (e1 - e0)  # velocity modes
-            state[2, j] += blend * (v - state[2, j])  # running mean of e ...
-            state[3, j] += blend * (w - state[3, j])
-            state[4, j] += blend * (abs(v) - state[4, j])  # ... and of |e|
-            state[5, j] += blend * (abs(w) - state[5, j])
-            for m in range(2):
-                if abs(state[2 + m, j]) < threshold * state[4 + m, j]:  # sign keeps changing
-                    state[6 + m, j] = max(floor, state[6 + m, j] * keep)
-                else:
-                    state[6 + m, j] = min(1.0, state[6 + m, j] + climb)
-            v, w = v * state[6, j], w * state[7, j]
-            e0, e1 = v - w, v + w
-        e[0, j], e[1, j] = e0, e1
 
 
 @dataclass(frozen=True)
@@ -268,7 +231,7 @@ class NeuralFeedforward:
         self._decay = 1.0 - config.learning_rate * config.leakage
         self._x_shape, self._u_shape = (n, i), (n, N_OUTPUTS)
         self._has_cache = False
-        # error-signal state (see _shape_error): previous error, running means, rate factors
+        # error-signal state (neural_ff_signal.shape_error): previous error, means, rate factors
         self._shape = np.zeros((8, n))
         self._shape[6:] = 1.0
         self._rate = self._shape[6:]  # (2, N) view
@@ -357,7 +320,7 @@ class NeuralFeedforward:
         if self._shaping:
             if active.dtype != np.bool_:
                 active = active.astype(bool)
-            _shape_error(e, active, self._fresh, self._shape, self._shape_p)
+            shape_error(e, active, self._fresh, self._shape, self._shape_p)
         if self.config.normalized:
             e = e / (1.0 + np.einsum("kn,kn->n", z, z))
         np.multiply(e[:, None, :], z[None], out=self._gwo)

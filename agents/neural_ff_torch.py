@@ -32,6 +32,12 @@ class TorchNeuralFeedforward:
     def __init__(self, config: NeuralFFConfig, n_envs: int) -> None:
         if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
             raise ValueError(f"n_envs={n_envs!r} is invalid; allowed: integer >= 1")
+        if config.lead_steps or config.agreement_steps:
+            raise ValueError(
+                "the torch twin implements the plain feedback-error step only; pass "
+                f"lead_steps=0 and agreement_steps=0 (got {config.lead_steps!r}, "
+                f"{config.agreement_steps!r})"
+            )
         self.config = config
         self.n_envs = n = int(n_envs)
         h, i = config.hidden, config.n_inputs

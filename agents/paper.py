@@ -62,6 +62,13 @@ class NeuralSettings:
             at every episode start ("cold").
         accel_scale: Input scales of ``[dv_c, dw_c]`` [m/s^2, rad/s^2].
         normalized: Normalised learning step (see :class:`agents.neural_ff.NeuralFFConfig`).
+        lead_steps: Phase lead of the error signal ``U_fb``, in updates (docs/neural_ff.md).
+        agreement_steps: Horizon of the per-mode rate adaptation's averages (updates; 0
+            switches the adaptation off).
+        agreement_threshold: Below this agreement the mode's error counts as oscillating.
+        rate_floor: Lowest learning-rate factor of a mode.
+        rate_decrease: Relative cut of the factor per oscillating update.
+        rate_recovery_steps: Updates for the factor to climb back from the floor to 1.
     """
 
     hidden: int = 16
@@ -73,6 +80,12 @@ class NeuralSettings:
     warm: bool = True
     accel_scale: tuple[float, float] = (0.3, 1.0)
     normalized: bool = True
+    lead_steps: float = 7.0
+    agreement_steps: int = 25
+    agreement_threshold: float = 0.2
+    rate_floor: float = 0.1
+    rate_decrease: float = 0.03
+    rate_recovery_steps: int = 150
 
 
 @dataclass(frozen=True)
@@ -188,6 +201,12 @@ class TwoLevelController(BaseAgent):
             init_std=ns.init_std,
             seed=ns.seed,
             normalized=ns.normalized,
+            lead_steps=ns.lead_steps,
+            agreement_steps=ns.agreement_steps,
+            agreement_threshold=ns.agreement_threshold,
+            rate_floor=ns.rate_floor,
+            rate_decrease=ns.rate_decrease,
+            rate_recovery_steps=ns.rate_recovery_steps,
         )
 
     def _episode_start(self, mask: np.ndarray) -> None:

@@ -19,7 +19,10 @@ import numpy as np
 from agents.neural_ff import NeuralFeedforward, NeuralFFConfig
 from benchmarks.perf.timing import rate
 
-CONFIG = NeuralFFConfig(n_inputs=4, input_scale=(1.0, 2.0, 1.0, 4.0), output_scale=12.0)
+CONFIG = NeuralFFConfig(n_inputs=4, input_scale=(1.0, 2.0, 1.0, 4.0), output_scale=12.0,
+                        lead_steps=0.0, agreement_steps=0)  # fmt: skip
+"""The plain feedback-error step, the one both backends implement (the numpy default adds
+the error-signal shaping of :mod:`agents.neural_ff_signal`, about 5 % at N = 1)."""
 
 
 class _Net(Protocol):

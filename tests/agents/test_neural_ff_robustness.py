@@ -8,7 +8,6 @@ Both agents drive the same robots in one :class:`TrackingVectorEnv` (robot ``i``
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import math
 from typing import Any
@@ -17,8 +16,7 @@ import numpy as np
 import pytest
 
 from agents.base import AgentContext
-from agents.neural_ff import NeuralFeedforward
-from agents.paper import KanayamaPIDAgent, KanayamaPIDNeuralAgent
+from agents.paper import KanayamaPIDAgent, KanayamaPIDNeuralAgent, NeuralSettings, PaperAgentConfig
 from annav_gym.perturbations import ParameterOffsets, Perturbations
 from annav_gym.vector import TrackingVectorEnv
 
@@ -29,7 +27,7 @@ HARD = (9.0, 1.3, 0.75, 1.0)  # payload kg, R scale, Kt scale, friction scale
 
 
 def window_rms(
-    agent_cls: type, cells: list[tuple[str, tuple[float, ...], tuple[float, ...]]]
+    agent_cls: Any, cells: list[tuple[str, tuple[float, ...], tuple[float, ...]]]
 ) -> np.ndarray:
     """RMS velocity error per 5 s window, shape ``(6, len(cells))``."""
     n = len(cells)
@@ -56,14 +54,15 @@ def window_rms(
         action, _ = agent.predict(obs, episode_start=np.full(n, k == 0))
         obs, _, terminated, _, info = env.step(action)
         assert not terminated.any()
-        err[k] = np.linalg.norm(agent.trace[-1]["eta_c"] - info["eta"], axis=1)
-        agent.trace.clear()
+        err[k] = np.linalg.norm(agent.last_trace.eta_c - info["eta"], axis=1)
     return np.sqrt(np.mean(err.reshape(STEPS // WINDOW, WINDOW, n) ** 2, axis=1))
 
 
-def criterion_margin(cells: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def criterion_margin(
+    cells: list, paper: Any = KanayamaPIDNeuralAgent
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Worst ``nn / max(1.5 pid, 0.005)`` over the windows after 5 s, and both RMS arrays."""
-    pid, nn = window_rms(KanayamaPIDAgent, cells), window_rms(KanayamaPIDNeuralAgent, cells)
+    pid, nn = window_rms(KanayamaPIDAgent, cells), window_rms(paper, cells)
     return (nn[1:] / np.maximum(1.5 * pid[1:], 0.005)).max(axis=0), pid, nn
 
 
@@ -74,19 +73,14 @@ def test_hard_circle_no_longer_oscillates() -> None:
     assert np.all(nn[1:] < 0.005)  # the PID alone is at ~1e-4 m/s here
 
 
-def test_plain_feedback_error_step_oscillates_on_the_hard_circle(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
+def test_plain_feedback_error_step_oscillates_on_the_hard_circle() -> None:
     """The diagnosis: without lead and rate adaptation the same cell fails the criterion."""
-    allocate = KanayamaPIDNeuralAgent._allocate
+    plain = PaperAgentConfig(neural=NeuralSettings(lead_steps=0.0, agreement_steps=0))
 
-    def plain(self: KanayamaPIDNeuralAgent, n: int) -> None:
-        allocate(self, n)
-        config = dataclasses.replace(self.net.config, lead_steps=0.0, agreement_steps=0)
-        self.net = NeuralFeedforward(config, n)
+    def paper(ctx: AgentContext, record_trace: bool = False) -> Any:
+        return KanayamaPIDNeuralAgent(ctx, plain, record_trace)
 
-    monkeypatch.setattr(KanayamaPIDNeuralAgent, "_allocate", plain)
-    margin, _, _ = criterion_margin([("circle", HARD, FIG6A)])
+    margin, _, _ = criterion_margin([("circle", HARD, FIG6A)], paper)
     assert margin[0] > 3.0
 
 
