@@ -14,7 +14,8 @@ from pathlib import Path
 
 from annav_gym import __version__
 
-QUICK_SCENARIOS = ("nominal-circle", "nominal-figure-eight", "payload-x2")
+DEFAULT_SUITE = "v2"
+QUICK_SCENARIOS = ("test-lissajous", "test-lane-change", "test-heavy-worn")
 QUICK_STEPS = 500
 DEFAULT_SEEDS = "0-4"
 DEFAULT_OUT = "results/default"
@@ -93,7 +94,10 @@ def _run(args: argparse.Namespace) -> int:
     names, tags = _names(args.scenarios, "--scenarios"), _names(args.tags, "--tags")
     if args.quick and not (names or tags):
         names = list(QUICK_SCENARIOS)
-    chosen = scenarios.select(names, tags, suite=args.suite)
+    split = args.split if args.split != "all" else None
+    if args.split is None:  # the test split where the suite has one
+        split = "test" if "test" in scenarios.splits(args.suite) else None
+    chosen = scenarios.select(names, tags, suite=args.suite, split=split)
     seeds = (
         args.seeds
         if args.seeds is not None
@@ -193,16 +197,22 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("list", help="list scenarios and agents", formatter_class=fmt)
-    p.add_argument("--suite", default="v1")
+    p.add_argument("--suite", default=DEFAULT_SUITE)
     p.set_defaults(func=_list)
 
     p = sub.add_parser(
         "run", help="run agents x scenarios x seeds and print the table", formatter_class=fmt
     )
     p.add_argument("--agents", nargs="*", help="agent names (default: all default agents)")
-    p.add_argument("--scenarios", nargs="*", help="scenario names (default: the whole suite)")
+    p.add_argument("--scenarios", nargs="*", help="scenario names (default: the suite's split)")
     p.add_argument("--tags", nargs="*", help="select scenarios by tag (e.g. perturbed)")
-    p.add_argument("--suite", default="v1", help="scenario suite version (default v1)")
+    p.add_argument("--suite", default=DEFAULT_SUITE, help="scenario suite (v1, v2)")
+    p.add_argument(
+        "--split",
+        choices=["tune", "test", "all"],
+        default=None,
+        help="the suite's split (default: test where the suite has one, else all)",
+    )
     p.add_argument(
         "--seeds",
         type=parse_seeds,

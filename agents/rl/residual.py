@@ -139,30 +139,6 @@ class ResidualAgent(BaseAgent):
         self.base = KanayamaPIDNeuralAgent(context, base_config)
         self._starts: np.ndarray | None = None  # episode starts for the paper agent
 
-    @classmethod
-    def from_files(
-        cls,
-        context: AgentContext,
-        model_path: Any,
-        scale: float | None = None,
-        base_config: PaperAgentConfig | None = None,
-    ) -> ResidualAgent:
-        """Load a saved residual policy through :func:`agents.rl.loading.load_agent`.
-
-        The summary's ``"policy"`` record gives the authority; ``scale``, if given, must
-        equal it.
-        """
-        from agents.rl.loading import load_agent
-
-        agent = load_agent(model_path, context, base_config)
-        if not isinstance(agent, ResidualAgent):
-            raise ValueError(f"{model_path} is not a residual policy (its summary says so)")
-        if scale is not None and scale != agent.scale:
-            raise ValueError(
-                f"{model_path} was trained with residual scale {agent.scale}, not {scale}"
-            )
-        return agent
-
     def _episode_start(self, mask: np.ndarray) -> None:
         self._starts = mask.copy()  # the paper agent restarts them at its next predict
 

@@ -25,6 +25,8 @@ The built-in families are registered in :data:`TRAJECTORIES` and built by name w
 :func:`make_trajectory`; those in :data:`RANDOM_FAMILIES` take part in episode
 randomisation (``annav/TrackingRandom-v0``), each drawing its own parameters with its
 ``random(rng, speed, heading)`` classmethod. :func:`register_trajectory` adds a family.
+The families of ``held_out.py`` (Lissajous, lane change) are never drawn for training: the
+test split of suite ``v2`` meets them first.
 Layout: ``base.py`` holds the sample, the protocol and
 :class:`ParametricCurve`; ``families.py`` the built-in curves; everything public is
 re-exported here, so import from ``annav_gym.trajectories``.
@@ -50,6 +52,7 @@ from annav_gym.trajectories.families import (
     RoundedSquare,
     Sinusoid,
 )
+from annav_gym.trajectories.held_out import LaneChange, Lissajous
 
 __all__ = [
     "RANDOM_FAMILIES",
@@ -57,7 +60,9 @@ __all__ = [
     "TRAJECTORIES",
     "Circle",
     "FigureEight",
+    "LaneChange",
     "Line",
+    "Lissajous",
     "ParametricCurve",
     "RandomSmooth",
     "ReferenceSample",
@@ -81,6 +86,7 @@ TRAJECTORIES: dict[str, type[ParametricCurve]] = {
 
 RANDOM_FAMILIES: dict[str, type[ParametricCurve]] = dict(TRAJECTORIES)
 """The families randomised episodes draw from, uniformly, in this order (name -> class)."""
+TRAJECTORIES.update({"lissajous": Lissajous, "lane_change": LaneChange})  # held out of training
 
 
 def register_trajectory(

@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from annav_gym.trajectories import (
+    RANDOM_FAMILIES,
     REFERENCE_COLUMNS,
     TRAJECTORIES,
     Circle,
@@ -254,7 +255,11 @@ def test_make_trajectory() -> None:
         "sinusoid",
         "rounded_square",
         "random_smooth",
+        "lissajous",
+        "lane_change",
     }
+    # the held-out families of the test split are never drawn for training
+    assert set(RANDOM_FAMILIES) == set(TRAJECTORIES) - {"lissajous", "lane_change"}
     with pytest.raises(ValueError) as info:
         make_trajectory("spiral")
     assert "spiral" in str(info.value)

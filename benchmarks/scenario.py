@@ -1,0 +1,109 @@
+"""``Scenario``: one named tracking problem, as plain frozen data.
+
+A :class:`Scenario` fixes everything about an episode except the agent and the seed: the
+environment (a :class:`~annav_gym.envs.TrackingConfig`: reference, robot, perturbations,
+start offset, steps, walls), the episode length, the seed policy and any agent settings
+it prescribes. Suites of them live in :mod:`benchmarks.suites`; the registry that finds
+them by name is :mod:`benchmarks.scenarios`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Literal
+
+import gymnasium as gym
+
+from annav_gym.envs.config import FrozenMap, TrackingConfig
+
+Q0_A = (0.3, 0.0, math.radians(-5.0))
+"""The paper's fig. 6a start offset ``[x m, y m, theta rad]``."""
+Q0_B = (0.0, 0.1, math.radians(-10.0))
+"""The paper's fig. 6b start offset."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One tracking problem.
+
+    Attributes:
+        name: Unique id, used on the command line.
+        description: One line for ``annav-bench list``.
+        tags: Labels for selecting groups (``--tags perturbed``).
+        env: The environment: reference, robot, perturbations, start offset and its
+            jitter, control and physics steps, task, walls (:class:`TrackingConfig`).
+        agent_overrides: Agent settings this scenario prescribes, as plain data (e.g.
+            ``{"paper_gains": (k1, k2, k3)}``, the gains ``K`` of eq. 6 the paper's fig. 6a/6b
+            use); each agent factory applies the ones its agent has
+            (:func:`benchmarks.registry.paper_config`).
+        seed_policy: ``"episode"``: the episode seed seeds ``reset`` (noise, push
+            directions, offset jitter); ``"trajectory"``: it also seeds the trajectory
+            (its ``seed`` parameter).
+        steps: Episode length in control steps.
+        suite: Suite (``v1``, ``v2``: the frozen suites of :mod:`benchmarks.suites`; a
+            user's scenarios belong to ``user``).
+    """
+
+    name: str
+    description: str
+    tags: tuple[str, ...] = ()
+    env: TrackingConfig = field(default_factory=TrackingConfig)
+    agent_overrides: Mapping[str, Any] = field(default_factory=dict)
+    seed_policy: Literal["episode", "trajectory"] = "episode"
+    steps: int = 1500
+    suite: str = "user"
+
+    def __post_init__(self) -> None:
+        if not self.name or any(c.isspace() or c == "/" for c in self.name):
+            raise ValueError(
+                f"Scenario.name must be non-empty without spaces or '/', got {self.name!r}"
+            )
+        if not isinstance(self.env, TrackingConfig):
+            raise ValueError(f"Scenario.env must be a TrackingConfig, got {self.env!r}")
+        if self.seed_policy not in ("episode", "trajectory"):
+            raise ValueError(
+                f"Scenario.seed_policy must be 'episode' or 'trajectory', got {self.seed_policy!r}"
+            )
+        if not (isinstance(self.steps, int) and self.steps >= 1):
+            raise ValueError(f"Scenario.steps must be an int >= 1, got {self.steps!r}")
+        object.__setattr__(self, "agent_overrides", FrozenMap(self.agent_overrides))
+
+    def env_config(self, seed: int) -> TrackingConfig:
+        """The environment of episode ``seed`` (its trajectory seeded, by that policy)."""
+        if self.seed_policy == "episode":
+            return self.env
+        return replace(self.env, trajectory_kwargs={**self.env.trajectory_kwargs, "seed": seed})
+
+    def env_kwargs(self, seed: int) -> dict[str, Any]:
+        """Keyword arguments of ``gymnasium.make("annav/Tracking-v0", ...)`` for one episode."""
+        return {"config": self.env_config(seed), "max_episode_steps": self.steps}
+
+    def make_env(self, seed: int, **overrides: Any) -> gym.Env[Any, Any]:
+        """The environment of this scenario for episode ``seed`` (not yet reset)."""
+        import annav_gym  # noqa: F401  (registers the ids)
+
+        kwargs = self.env_kwargs(seed)
+        kwargs.update(overrides)
+        return gym.make("annav/Tracking-v0", **kwargs)
+
+    @property
+    def change_times_s(self) -> tuple[float, ...]:
+        """Times of the scheduled parameter changes [s]."""
+        return tuple(c.time_s for c in self.env.perturbations.changes)
+
+    def describe(self) -> dict[str, Any]:
+        """Full definition as plain JSON data (for manifests and cell hashes)."""
+        return _plain(asdict(self))
+
+
+def _plain(obj: Any) -> Any:
+    """JSON data of a (nested) definition: mappings, sequences, numbers; others by repr."""
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if obj is None or isinstance(obj, (bool, int, float, str)):
+        return obj
+    return repr(obj)
