@@ -117,7 +117,10 @@ class MotorParams:
     """Permanent-magnet DC gearmotor driving one wheel (both identical).
 
     Armature: ``L di/dt = U - R i - Ke G omega_wheel``; torque at the wheel:
-    ``eta_g G Kt i - b omega_wheel - tau_c sign(omega_wheel)``.
+    ``eta_g^(+-1) G Kt i - b omega_wheel - tau_c sign(omega_wheel)``, with ``eta_g``
+    while the motor drives the wheel (``i omega >= 0``) and ``1 / eta_g`` while the wheel
+    drives the motor (braking); the driver keeps ``|i| <= current_limit_a``; Coulomb
+    friction is static at rest (see ``docs/physics.md``).
 
     Attributes:
         resistance_ohm: Armature resistance R [ohm].
@@ -130,6 +133,14 @@ class MotorParams:
         viscous_friction_nms: Viscous friction at the wheel shaft b [N m s/rad].
         coulomb_friction_nm: Coulomb (bearing and brush) friction at the wheel [N m].
         voltage_max_v: Supply voltage limit V_max; commands saturate at +/- V_max [V].
+        current_limit_a: Current limit of the motor driver I_max [A]: a
+            current-regulating driver lowers the applied voltage so that
+            ``|i| <= I_max``. Default 4.2 A = 25 % of the 16.9 A stall current
+            ``V_max / R``, the ceiling Pololu's gearmotor documentation recommends for
+            brushed DC motors ("25% or less of the stall current"); it also keeps the
+            preset's wheels from spinning on a 12 V step (torque plateau 2.95 N m
+            against the 2.75 N m the 28 N of grip carry at r = 0.0975 m, of which the
+            wheel's own inertia takes about 0.5 N m).
     """
 
     resistance_ohm: float = 0.71
@@ -142,6 +153,7 @@ class MotorParams:
     viscous_friction_nms: float = 0.015
     coulomb_friction_nm: float = 0.05
     voltage_max_v: float = 12.0
+    current_limit_a: float = 4.2
 
     def __post_init__(self) -> None:
         for name in (
@@ -150,6 +162,7 @@ class MotorParams:
             "back_emf_v_s_per_rad",
             "gear_ratio",
             "voltage_max_v",
+            "current_limit_a",
         ):
             _check(self, name, 0.0)
         _check(self, "gear_efficiency", 0.0, 1.0)
@@ -209,37 +222,64 @@ class RobotParams:
         )
 
     @property
+    def wheel_coulomb_torque_nm(self) -> float:
+        """Coulomb torque at each wheel shaft: bearings/brushes plus tyre rolling [N m]."""
+        return (
+            self.motor.coulomb_friction_nm
+            + self.wheel.rolling_resistance * self.wheel_load_n * self.wheel.radius_m
+        )
+
+    @property
     def resisting_torque_nm(self) -> float:
         """Constant resisting torque per wheel in straight driving [N m].
 
         Coulomb friction plus the wheel's rolling resistance plus half the caster's
         rolling drag, all referred to the wheel shaft.
         """
-        r = self.wheel.radius_m
         caster_drag = self.chassis.caster_rolling_resistance * self.caster_load_n
-        return (
-            self.motor.coulomb_friction_nm
-            + self.wheel.rolling_resistance * self.wheel_load_n * r
-            + 0.5 * caster_drag * r
-        )
+        return self.wheel_coulomb_torque_nm + 0.5 * caster_drag * self.wheel.radius_m
+
+    @property
+    def breakaway_voltage_v(self) -> float:
+        """Equal voltage below which the robot stays at rest (static friction) [V].
+
+        The stall torque ``eta G Kt U / R`` must exceed :attr:`resisting_torque_nm`
+        (``inf`` if even the current-limited torque cannot).
+        """
+        m = self.motor
+        if self.limited_wheel_torque_nm <= self.resisting_torque_nm:
+            return math.inf
+        gain = m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a
+        return self.resisting_torque_nm * m.resistance_ohm / gain
+
+    @property
+    def limited_wheel_torque_nm(self) -> float:
+        """Motoring wheel torque at the driver's current limit, ``eta G Kt I_max`` [N m]."""
+        m = self.motor
+        return m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a * m.current_limit_a
 
     def steady_state_wheel_speed(self, voltage_v: float) -> float:
         """Analytic steady-state wheel speed for equal voltages on both motors [rad/s].
 
         At steady state ``di/dt = 0`` and the wheel torque balances the losses:
-        ``eta G Kt (U - Ke G w)/R = b w + tau_res``, so
-        ``w = (eta G Kt U / R - tau_res) / (eta G^2 Kt Ke / R + b)`` for ``U > 0``
-        (zero if the stall torque does not overcome ``tau_res``; odd in ``U``).
+        ``eta G Kt min((U - Ke G w)/R, I_max) = b w + tau_res``. Below the current limit
+        ``w = (eta G Kt U / R - tau_res) / (eta G^2 Kt Ke / R + b)`` for ``U > 0``; when
+        that needs more than ``I_max`` the limit sets it, ``w = (eta G Kt I_max -
+        tau_res) / b``. Zero if the available torque does not overcome ``tau_res``
+        (static friction holds the robot); odd in ``U``.
 
         Args:
             voltage_v: Motor voltage, clipped to +/- V_max [V].
         """
         m = self.motor
         u = max(-m.voltage_max_v, min(m.voltage_max_v, voltage_v))
-        drive = m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a * abs(u)
-        drive /= m.resistance_ohm
-        net = max(0.0, drive - self.resisting_torque_nm)
+        gain = m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a
+        tau_res = self.resisting_torque_nm
+        net = max(0.0, gain * abs(u) / m.resistance_ohm - tau_res)
         speed = net / (self.back_emf_damping_nms + m.viscous_friction_nms)
+        net_limited = max(0.0, self.limited_wheel_torque_nm - tau_res)
+        if net_limited < speed * m.viscous_friction_nms or net_limited == 0.0:
+            speed = net_limited / m.viscous_friction_nms if net_limited > 0.0 else 0.0
         return math.copysign(speed, u)
 
     def steady_state_speed(self, voltage_v: float) -> float:
@@ -352,6 +392,7 @@ def small_lab_robot() -> RobotParams:
             viscous_friction_nms=2e-4,
             coulomb_friction_nm=2e-3,
             voltage_max_v=6.0,
+            current_limit_a=0.6,  # 25 % of the 2.4 A stall current, as the default
         ),
         name="small_lab_robot",
     )

@@ -4,32 +4,25 @@ One physics substep of length ``dt`` for every robot, compiled with numba so tha
 same code serves one robot (no per-call numpy overhead on tiny arrays) and a thousand
 robots in one pymunk Space. pymunk integrates the chassis (and resolves collisions);
 this module computes the forces it needs and integrates what pymunk does not know:
-wheel spin and motor current.
+wheel spin and motor current. The model, its equations and its validation are in
+``docs/physics.md``; per substep and robot:
 
-Per substep, for each robot and wheel ``j`` (left, right):
+1. **Drive trains**: driver current limit, armature (exact for the step), four-quadrant
+   lossy gearbox (``eta_g`` motoring, ``1 / eta_g`` back-driven) and the wheel's linear
+   terms (theta-method, trapezoidal unless the step is too long for the wheel) give each
+   wheel a "free" end speed and a compliance ``1 / j_eff`` to impulses.
+2. **Friction and contact**: set-valued Coulomb friction of wheels and caster (the robot
+   stands still while friction can hold it), then the tyre impulses that cancel the
+   end-of-step slip (``K P = -s`` in the frame of the predicted yaw), each projected onto
+   its friction circle ``mu N_j dt`` (rolling inside, kinetic sliding outside).
+3. **Mode check**: the gear quadrant and current-limit state of each wheel were
+   predicted; if the solution contradicts them, the step is solved again.
+4. **Forces to pymunk** (tyre and caster impulses ``/ dt``, external push) and the
+   energy bookkeeping (:data:`DIAG_FIELDS`).
 
-1. **Motor + wheel, implicit.** Armature ``L di/dt = U - R i - Ke G w`` is integrated
-   exactly for the step (zero-order hold, wheel speed frozen at the step mean ``w_bar``):
-   the mean current is ``i_bar = (1 - phi) (U - Ke G w_bar) / R + phi i`` with
-   ``phi = (1 - exp(-x)) / x``, ``x = R dt / L``. The wheel
-   ``J_w dw/dt = eta G Kt i - b w - tau_c sat(w / w_eps) - r F_x`` is integrated with the
-   trapezoidal rule in the damping terms (A-stable, second order), which gives a "free"
-   end-of-step wheel speed ``w_free`` and a compliance ``r / J_eff`` to the tyre impulse.
-2. **Contact, implicit with Coulomb limit.** The slip velocities at the end of the step,
-   expressed in the chassis frame rotated by the predicted yaw ``theta + omega dt``
-   (this keeps steady turns slip-free to O(dt^2)), are: longitudinal at each wheel,
-   ``s_j = v_contact_j - r w_free_j``, and lateral at the axle. The three impulses
-   ``P = [P_l, P_r, P_y]`` that cancel them solve ``K P = -s`` with the constant contact
-   matrix ``K`` (chassis mass and yaw inertia at the contact points plus wheel
-   compliance; precomputed per robot). Each wheel's impulse ``(P_j, P_y / 2)`` is then
-   projected onto its friction circle ``mu N_j dt``: within the circle the wheel rolls
-   without slipping (the nonholonomic constraint holds exactly); outside it slides with
-   kinetic friction ``mu N``.
-3. **Forces to pymunk.** Contact impulses ``/ dt``, the caster's rolling drag and any
-   external push become the chassis force and torque for ``space.step(dt)``.
-
-Derived per-robot constants live in one float64 row (:data:`PARAM_FIELDS`) built by
-:func:`derive_row`, so a mid-episode parameter change is one row update.
+All numba code lives in this one module on purpose: numba's on-disk cache is keyed to
+the file of the cached function only, so helpers or column indices in another module
+could go stale in the cache without notice.
 """
 
 from __future__ import annotations
@@ -39,144 +32,292 @@ import math
 import numba
 import numpy as np
 
-from annav_gym.params import RobotParams
-
-WHEEL_SPEED_EPS = 0.1
-"""Regularisation of Coulomb friction sign at the wheel [rad/s] (1 cm/s at r = 0.1 m)."""
-
-CASTER_SPEED_EPS = 0.01
-"""Regularisation of the caster drag direction [m/s]."""
-
 PARAM_FIELDS = (
-    "mass",
-    "inertia",
-    "radius",
-    "half_track",
-    "axle_x",
-    "caster_x",
-    "v_max",
-    "resistance",
-    "emf_gain",
-    "drive_gain",
-    "phi",
-    "decay",
-    "j_w",
-    "j_eff",
-    "d_eff",
-    "b_visc",
-    "tau_c",
-    "caster_drag",
-    "traction_max",
-    "k00",
-    "k01",
-    "k02",
-    "k10",
-    "k11",
-    "k12",
-    "k20",
-    "k21",
-    "k22",
-)
-"""Columns of the per-robot parameter row (SI units; ``k..`` is the inverse contact matrix)."""
+    "mass", "inertia", "radius", "half_track", "axle_x", "caster_x", "caster_arm", "v_max",
+    "resistance", "inductance", "emf_gain", "torque_gain", "eta", "phi", "phi2", "decay",
+    "i_max", "j_w", "theta", "b_visc", "tau_c", "caster_drag", "caster_eps_x",
+    "caster_eps_y", "traction_max",
+)  # fmt: skip
+"""Columns of the per-robot parameter row (SI units, see :mod:`annav_gym.physics.rows`)."""
 P = {name: i for i, name in enumerate(PARAM_FIELDS)}
 N_PARAMS = len(PARAM_FIELDS)
-# Column indices as module constants: numba compiles them in as literals.
 _MASS, _INERTIA, _RADIUS, _HALF_TRACK = P["mass"], P["inertia"], P["radius"], P["half_track"]
-_AXLE_X, _CASTER_X, _RES, _EMF = P["axle_x"], P["caster_x"], P["resistance"], P["emf_gain"]
-_V_MAX = P["v_max"]
-_DRIVE, _PHI, _DECAY, _J_W = P["drive_gain"], P["phi"], P["decay"], P["j_w"]
-_J_EFF, _D_EFF, _B_VISC, _TAU_C = P["j_eff"], P["d_eff"], P["b_visc"], P["tau_c"]
-_CASTER_DRAG, _TRACTION, _K0 = P["caster_drag"], P["traction_max"], P["k00"]
+_AXLE_X, _CASTER_X, _CASTER_ARM, _V_MAX = P["axle_x"], P["caster_x"], P["caster_arm"], P["v_max"]
+_RES, _IND, _EMF, _TORQUE = P["resistance"], P["inductance"], P["emf_gain"], P["torque_gain"]
+_ETA, _PHI, _PHI2, _DECAY = P["eta"], P["phi"], P["phi2"], P["decay"]
+_I_MAX, _J_W, _B_VISC, _TAU_C = P["i_max"], P["j_w"], P["b_visc"], P["tau_c"]
+_THETA = P["theta"]
+_CASTER_DRAG, _TRACTION = P["caster_drag"], P["traction_max"]
+_CASTER_EPS_X, _CASTER_EPS_Y = P["caster_eps_x"], P["caster_eps_y"]
 
 WHEEL_FIELDS = ("omega_l", "omega_r", "current_l", "current_r")
 """Columns of the wheel state: wheel speeds [rad/s] and armature currents [A]."""
 N_WHEEL = len(WHEEL_FIELDS)
 
 DIAG_FIELDS = (
-    "energy_in_j",
-    "energy_copper_j",
-    "energy_friction_j",
-    "slip_l_mps",
-    "slip_r_mps",
-    "slip_lat_mps",
-    "saturated",
-)
-"""Columns of the per-step diagnostics: energies accumulated over the control step [J],
-longitudinal/lateral residual slip of the last substep [m/s], traction-saturated flag."""
+    "energy_in_j", "energy_copper_j", "energy_friction_j", "slip_l_mps", "slip_r_mps",
+    "slip_lat_mps", "saturated", "energy_gear_j", "energy_numerical_j", "energy_push_j",
+    "current_limited",
+)  # fmt: skip
+"""Columns of the per-step diagnostics: energies summed over the control step [J] (supply
+``U_eff i``, copper, friction (wheels, caster, tyre sliding), gear, integrator
+dissipation, push work; ``in + push = copper + friction + gear + numerical +
+d(E_kin + E_mag)``), the last substep's residual slips [m/s], and two flags that are
+1 if a tyre reached its friction circle / a driver held its current limit during the
+step. See ``docs/physics.md``, "Energy"."""
 D = {name: i for i, name in enumerate(DIAG_FIELDS)}
 N_DIAG = len(DIAG_FIELDS)
 
 # pymunk.batch float record layout for ANGLE | POSITION | VELOCITY | ANGULAR_VELOCITY.
 B_ANGLE, B_X, B_Y, B_VX, B_VY, B_OMEGA = range(6)
 
-
-def derive_row(params: RobotParams, dt: float) -> np.ndarray:
-    """Per-robot constant row for the substep kernel (depends on ``dt``) [SI units]."""
-    c, w, m = params.chassis, params.wheel, params.motor
-    x = m.resistance_ohm * dt / m.inductance_h if m.inductance_h > 0 else math.inf
-    phi = (1.0 - math.exp(-x)) / x if math.isfinite(x) else 0.0
-    decay = math.exp(-x) if math.isfinite(x) else 0.0
-    drive_gain = m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a
-    emf_gain = m.back_emf_v_s_per_rad * m.gear_ratio
-    d_eff = drive_gain * (1.0 - phi) * emf_gain / m.resistance_ohm + m.viscous_friction_nms
-    j_w = params.wheel_inertia_total_kgm2
-    j_eff = j_w + 0.5 * d_eff * dt
-    mass, inertia = c.mass_kg, c.yaw_inertia_kgm2
-    b, r = 0.5 * w.track_m, w.radius_m
-    axle_x = -c.com_offset_m
-    k = np.array(
-        [
-            [
-                1 / mass + b * b / inertia + r * r / j_eff,
-                1 / mass - b * b / inertia,
-                -axle_x * b / inertia,
-            ],
-            [
-                1 / mass - b * b / inertia,
-                1 / mass + b * b / inertia + r * r / j_eff,
-                axle_x * b / inertia,
-            ],
-            [-axle_x * b / inertia, axle_x * b / inertia, 1 / mass + axle_x**2 / inertia],
-        ]
-    )
-    k_inv = np.linalg.inv(k)
-    values = {
-        "mass": mass,
-        "inertia": inertia,
-        "radius": r,
-        "half_track": b,
-        "axle_x": axle_x,
-        "caster_x": c.caster_offset_m - c.com_offset_m,
-        "v_max": m.voltage_max_v,
-        "resistance": m.resistance_ohm,
-        "emf_gain": emf_gain,
-        "drive_gain": drive_gain,
-        "phi": phi,
-        "decay": decay,
-        "j_w": j_w,
-        "j_eff": j_eff,
-        "d_eff": d_eff,
-        "b_visc": m.viscous_friction_nms,
-        "tau_c": m.coulomb_friction_nm + w.rolling_resistance * params.wheel_load_n * r,
-        "caster_drag": c.caster_rolling_resistance * params.caster_load_n,
-        "traction_max": params.max_traction_force_n,
-    }
-    row = np.empty(N_PARAMS)
-    for name, value in values.items():
-        row[P[name]] = value
-    row[P["k00"] :] = k_inv.ravel()
-    return row
+STILL_RADPS = 1e-9
+"""Wheel speeds below this count as standing still for the gear quadrant [rad/s]."""
 
 
 @numba.njit(cache=True, inline="always")
-def _free_wheel_speed(
-    omega: float, current: float, volts: float, p: np.ndarray, dt: float
-) -> float:
-    """End-of-step wheel speed without tyre force (trapezoidal damping) [rad/s]."""
-    drive_torque = p[_DRIVE] * ((1.0 - p[_PHI]) * volts / p[_RES] + p[_PHI] * current)
-    sat = min(1.0, max(-1.0, omega / WHEEL_SPEED_EPS))
-    damped = (p[_J_W] - 0.5 * p[_D_EFF] * dt) * omega
-    return (damped + dt * (drive_torque - p[_TAU_C] * sat)) / p[_J_EFF]
+def unlimited_current(w_th: float, i0: float, u: float, p: np.ndarray) -> tuple[float, float]:
+    """Step-mean and end-of-step armature current without the driver limit [A]."""
+    i_ss = (u - p[_EMF] * w_th) / p[_RES]
+    return (1.0 - p[_PHI]) * i_ss + p[_PHI] * i0, i_ss + (i0 - i_ss) * p[_DECAY]
+
+
+@numba.njit(cache=True, inline="always")
+def mode_of(currents: tuple[float, float], w: float, p: np.ndarray) -> tuple[bool, float]:
+    """(generating, limit) of a wheel: gear quadrant and limit sign (0, +1, -1).
+
+    The driver limits the step when the unlimited current would end it beyond the limit
+    (so ``|i| <= I_max`` at every step end); the quadrant follows the sign of the power
+    ``i w`` (a wheel at rest, to round-off, is driven: motoring).
+    """
+    i_mean, i_end = currents
+    i_max = p[_I_MAX]
+    lim = 1.0 if i_end > i_max else (-1.0 if i_end < -i_max else 0.0)
+    current = lim * i_max if lim != 0.0 else i_mean
+    return current * w < 0.0 and abs(w) > STILL_RADPS, lim
+
+
+@numba.njit(cache=True, inline="always")
+def gear_gain(generating: bool, p: np.ndarray) -> float:
+    """Wheel torque per ampere, ``G Kt eta_g`` or ``G Kt / eta_g`` [N m/A]."""
+    return p[_TORQUE] / p[_ETA] if generating else p[_TORQUE] * p[_ETA]
+
+
+@numba.njit(cache=True, inline="always")
+def free_wheel(
+    w0: float, i0: float, u: float, g: float, lim: float, p: np.ndarray, dt: float
+) -> tuple[float, float, float]:
+    """Wheel speed at the end of the step without friction and tyre impulses.
+
+    ``g`` is the wheel torque per ampere (:func:`gear_gain`), ``lim`` the limit sign.
+
+    Returns:
+        (w_free, j_eff, theta): free end speed [rad/s], the inertia ``J_w + theta d dt``
+        that divides any impulse on the wheel [kg m^2], and the theta of the step.
+    """
+    j_w = p[_J_W]
+    if lim != 0.0:
+        drive = g * lim * p[_I_MAX]
+        damping = p[_B_VISC]
+    else:
+        drive = g * ((1.0 - p[_PHI]) * u / p[_RES] + p[_PHI] * i0)
+        damping = g * (1.0 - p[_PHI]) * p[_EMF] / p[_RES] + p[_B_VISC]
+        # (the current's dependence on w_th is the back-EMF damping above)
+    h = damping * dt
+    theta = p[_THETA]
+    j_eff = j_w + theta * h
+    return ((j_w - (1.0 - theta) * h) * w0 + dt * drive) / j_eff, j_eff, theta
+
+
+@numba.njit(cache=True, inline="always")
+def next_gain(
+    g: float, want_gen: bool, wt: float, wt_m: float, wt_g: float, p: np.ndarray
+) -> tuple[float, bool, float, float]:
+    """Gear gain for the next solve of a wheel, given the quadrant the last one implied.
+
+    Returns (gain, settled, w_th seen with the motoring gain, ... generating gain). A wheel
+    whose motoring solve says "back-driven" and whose back-driven solve says "motoring"
+    crosses zero speed within the step: the gear then holds it at ``w_th = 0`` with a
+    gain in between (static gear friction), interpolated from the two solves.
+    """
+    g_m, g_g = gear_gain(False, p), gear_gain(True, p)
+    if g != g_m and g != g_g:
+        return g, True, wt_m, wt_g  # interpolated: the stuck gear
+    if want_gen == (g == g_g):
+        return g, True, wt_m, wt_g
+    if g == g_m:
+        wt_m = wt
+    else:
+        wt_g = wt
+    if math.isnan(wt_m) or math.isnan(wt_g) or wt_m == wt_g:
+        return (g_g if want_gen else g_m), False, wt_m, wt_g
+    return g_m + (g_g - g_m) * wt_m / (wt_m - wt_g), False, wt_m, wt_g
+
+
+_TOL = 1e-12
+"""Relative slack of the consistency checks (round-off only)."""
+
+
+@numba.njit(cache=True, inline="always")
+def _fits(f: float, t: float) -> bool:
+    return abs(f) <= t * (1.0 + _TOL) + 1e-300
+
+
+@numba.njit(cache=True, inline="always")
+def _agrees(w: float, sigma: float, scale: float) -> bool:
+    """``w`` has the sign ``sigma`` (or is zero within round-off of ``scale``)."""
+    return w * sigma >= -_TOL * scale
+
+
+@numba.njit(cache=True)
+def wheel_friction(
+    a0: float, a1: float, w00: float, w01: float, w11: float, t0: float, t1: float
+) -> tuple[float, float]:
+    """Friction impulses ``(F_0, F_1)`` [N m s] of two coupled wheels for one step.
+
+    Solves ``w = a + W F`` with ``F_j`` in ``[-t_j, t_j]``, ``w_j = 0`` where ``|F_j| < t_j``
+    and ``F_j = -t_j sign(w_j)`` otherwise (exact for SPD ``W``; unique solution).
+
+    Args:
+        a0: End speed of wheel 0 without friction [rad/s].
+        a1: End speed of wheel 1 without friction [rad/s].
+        w00: ``W[0, 0]`` [1/(kg m^2)].
+        w01: ``W[0, 1]`` [1/(kg m^2)].
+        w11: ``W[1, 1]`` [1/(kg m^2)].
+        t0: Friction impulse bound of wheel 0, ``tau_c dt`` [N m s].
+        t1: Friction impulse bound of wheel 1 [N m s].
+    """
+    scale = abs(a0) + abs(a1) + 1e-300
+    # both sliding, in the direction they would move without friction (the usual case)
+    s0 = 1.0 if a0 >= 0.0 else -1.0
+    s1 = 1.0 if a1 >= 0.0 else -1.0
+    f0, f1 = -t0 * s0, -t1 * s1
+    if _agrees(a0 + w00 * f0 + w01 * f1, s0, scale) and _agrees(
+        a1 + w01 * f0 + w11 * f1, s1, scale
+    ):
+        return f0, f1
+    # both sticking
+    det = w00 * w11 - w01 * w01
+    f0 = -(w11 * a0 - w01 * a1) / det
+    f1 = -(w00 * a1 - w01 * a0) / det
+    if _fits(f0, t0) and _fits(f1, t1):
+        return f0, f1
+    # one sticking, the other sliding either way
+    for sigma in (1.0, -1.0):
+        f1 = -t1 * sigma
+        f0 = -(a0 + w01 * f1) / w00
+        if _fits(f0, t0) and _agrees(a1 + w01 * f0 + w11 * f1, sigma, scale):
+            return f0, f1
+        f0 = -t0 * sigma
+        f1 = -(a1 + w01 * f0) / w11
+        if _fits(f1, t1) and _agrees(a0 + w00 * f0 + w01 * f1, sigma, scale):
+            return f0, f1
+    # both sliding, any other sign pattern
+    for s0 in (1.0, -1.0):
+        for s1 in (1.0, -1.0):
+            f0, f1 = -t0 * s0, -t1 * s1
+            if _agrees(a0 + w00 * f0 + w01 * f1, s0, scale) and _agrees(
+                a1 + w01 * f0 + w11 * f1, s1, scale
+            ):
+                return f0, f1
+    # round-off left no case consistent: projected Gauss-Seidel from zero
+    f0 = f1 = 0.0
+    for _ in range(50):
+        f0 = min(t0, max(-t0, -(a0 + w01 * f1) / w00))
+        f1 = min(t1, max(-t1, -(a1 + w01 * f0) / w11))
+    return f0, f1
+
+
+@numba.njit(cache=True, inline="always")
+def _edge(
+    g_fix: float, f_fix: float, g_var: float, t_var: float, fix_col: tuple, var_col: tuple
+) -> tuple[float, float]:
+    """Best free impulse on one box edge and the squared caster impulse it leaves."""
+    d_fix = g_fix - f_fix
+    c0, c1 = fix_col
+    v0, v1 = var_col
+    nv = v0 * v0 + v1 * v1
+    d_var = -(c0 * v0 + c1 * v1) * d_fix / nv
+    f_var = min(t_var, max(-t_var, g_var - d_var))
+    d_var = g_var - f_var
+    e0, e1 = c0 * d_fix + v0 * d_var, c1 * d_fix + v1 * d_var
+    return f_var, e0 * e0 + e1 * e1
+
+
+@numba.njit(cache=True)
+def full_stop(
+    g0: float,
+    g1: float,
+    t0: float,
+    t1: float,
+    a00: float,
+    a01: float,
+    a10: float,
+    a11: float,
+    c_max: float,
+) -> tuple[bool, float, float, float, float]:
+    """Can wheel friction plus the caster hold the robot still for this step?
+
+    The rolling robot needs the generalised impulse ``g`` on its two wheel speeds to end
+    the step at rest. It is available iff ``g = F + J_c^T C`` with ``|F_j| <= t_j`` and
+    ``|C| <= c_max``, where ``C = A (g - F)``, ``A = J_c^-T`` maps a generalised impulse
+    to the caster's impulse in the chassis frame. The ``F`` that needs the least caster
+    impulse minimises ``|A (g - F)|`` over the box (zero inside it, else on an edge).
+
+    Args:
+        g0: Generalised impulse needed on wheel 0 [N m s].
+        g1: Generalised impulse needed on wheel 1 [N m s].
+        t0: Friction impulse bound of wheel 0 [N m s].
+        t1: Friction impulse bound of wheel 1 [N m s].
+        a00: ``A[0, 0]`` [1/m].
+        a01: ``A[0, 1]`` [1/m].
+        a10: ``A[1, 0]`` [1/m].
+        a11: ``A[1, 1]`` [1/m].
+        c_max: Static caster impulse bound, ``D dt`` [N s].
+
+    Returns:
+        (holds, F_0, F_1, C_x, C_y): whether the robot stays still, the wheel friction
+        impulses [N m s] and the caster impulse in the chassis frame [N s].
+    """
+    if _fits(g0, t0) and _fits(g1, t1):
+        return True, g0, g1, 0.0, 0.0
+    col0, col1 = (a00, a10), (a01, a11)
+    best = math.inf
+    f0 = f1 = 0.0
+    for sign in (1.0, -1.0):
+        f_var, cost = _edge(g0, sign * t0, g1, t1, col0, col1)
+        if cost < best:
+            best, f0, f1 = cost, sign * t0, f_var
+        f_var, cost = _edge(g1, sign * t1, g0, t0, col1, col0)
+        if cost < best:
+            best, f0, f1 = cost, f_var, sign * t1
+    if best > c_max * c_max * (1.0 + _TOL):
+        return False, 0.0, 0.0, 0.0, 0.0
+    d0, d1 = g0 - f0, g1 - f1
+    return True, f0, f1, a00 * d0 + a01 * d1, a10 * d0 + a11 * d1
+
+
+CASTER_SPEED_EPS = 1e-4
+"""Floor of the moving caster's drag regularisation [m/s]. Below ``eps = max(floor,
+2 D dt / m_eff)`` per axis of the caster (``m_eff`` the robot's inertia along it, see
+:func:`annav_gym.physics.rows.derive_row`) the explicit drag is proportional to the
+speed, which the step damps without overshoot; a robot at rest is held statically."""
+
+MAX_MODE_PASSES = 5
+"""Solves of one substep while the wheels' gear/limit modes settle (then one fallback)."""
+
+
+@numba.njit(cache=True, inline="always")
+def _inverse3(k00, k01, k02, k11, k12, k22):  # type: ignore[no-untyped-def]
+    """Inverse of a symmetric 3x3 matrix, as its six upper entries."""
+    c00 = k11 * k22 - k12 * k12
+    c01 = k02 * k12 - k01 * k22
+    c02 = k01 * k12 - k02 * k11
+    det = k00 * c00 + k01 * c01 + k02 * c02
+    c11 = k00 * k22 - k02 * k02
+    c12 = k01 * k02 - k00 * k12
+    c22 = k00 * k11 - k01 * k01
+    return c00 / det, c01 / det, c02 / det, c11 / det, c12 / det, c22 / det
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -203,98 +344,178 @@ def substep(
         out_force: (N_total, 3) pymunk.batch FORCE|TORQUE records, written in place.
         diag: (N, N_DIAG) diagnostics, energies accumulated, slips overwritten.
     """
-    n = wheel.shape[0]
-    for i in range(n):
+    for i in range(wheel.shape[0]):
         p = prm[i]
         th, vx, vy, om = body[i, B_ANGLE], body[i, B_VX], body[i, B_VY], body[i, B_OMEGA]
         mass, inertia, r, b = p[_MASS], p[_INERTIA], p[_RADIUS], p[_HALF_TRACK]
         axle_x, caster_x = p[_AXLE_X], p[_CASTER_X]
-        res, emf, drive, phi, decay = p[_RES], p[_EMF], p[_DRIVE], p[_PHI], p[_DECAY]
-        j_eff, tau_c = p[_J_EFF], p[_TAU_C]
-        v_max = p[_V_MAX]
+        v_max, t_c = p[_V_MAX], p[_TAU_C] * dt
         u_l = min(v_max, max(-v_max, volts[i, 0]))
         u_r = min(v_max, max(-v_max, volts[i, 1]))
+        w0_l, w0_r, i0_l, i0_r = wheel[i, 0], wheel[i, 1], wheel[i, 2], wheel[i, 3]
 
-        # 1. motors and wheels without tyre force (trapezoidal in the damping terms)
-        w_free_l = _free_wheel_speed(wheel[i, 0], wheel[i, 2], u_l, p, dt)
-        w_free_r = _free_wheel_speed(wheel[i, 1], wheel[i, 3], u_r, p, dt)
-
-        # caster rolling drag and external push (explicit), predicted frame theta + om dt
+        # chassis velocity in the predicted frame, push and the moving caster's drag
         psi = th + om * dt
         c, s = math.cos(psi), math.sin(psi)
         u_b = c * vx + s * vy
         v_b = -s * vx + c * vy
+        px, py, pt = c * push[i, 0] + s * push[i, 1], -s * push[i, 0] + c * push[i, 1], push[i, 2]
         vc_x, vc_y = u_b, v_b + om * caster_x
         speed_c = math.sqrt(vc_x * vc_x + vc_y * vc_y)
-        scale_c = p[_CASTER_DRAG] / max(speed_c, CASTER_SPEED_EPS)
-        fc_x, fc_y = -scale_c * vc_x, -scale_c * vc_y
-        px_b = c * push[i, 0] + s * push[i, 1]
-        py_b = -s * push[i, 0] + c * push[i, 1]
-        ext_x, ext_y = fc_x + px_b, fc_y + py_b
-        ext_t = caster_x * fc_y + push[i, 2]
-        u_p = u_b + dt * ext_x / mass
-        v_p = v_b + dt * ext_y / mass
-        om_p = om + dt * ext_t / inertia
+        kin_x = -p[_CASTER_DRAG] * dt * vc_x / max(speed_c, p[_CASTER_EPS_X])
+        kin_y = -p[_CASTER_DRAG] * dt * vc_y / max(speed_c, p[_CASTER_EPS_Y])
+        # rolling: caster impulse C = A (generalised impulse), A = J_c^-T
+        a_x, a_y = 1.0 / r, b / (p[_CASTER_ARM] * r)
 
-        # 2. slip at the end of the step, impulses that cancel it, friction circles
-        s_l = u_p - om_p * b - r * w_free_l
-        s_r = u_p + om_p * b - r * w_free_r
-        s_y = v_p + om_p * axle_x
-        k = p[_K0:]
-        imp_l = -(k[0] * s_l + k[1] * s_r + k[2] * s_y)
-        imp_r = -(k[3] * s_l + k[4] * s_r + k[5] * s_y)
-        imp_y = -(k[6] * s_l + k[7] * s_r + k[8] * s_y)
-        limit = p[_TRACTION] * dt
-        saturated = 0.0
-        imp_yl = 0.5 * imp_y
-        norm = math.sqrt(imp_l * imp_l + imp_yl * imp_yl)
-        if norm > limit:
-            imp_l *= limit / norm
-            imp_yl *= limit / norm
-            saturated = 1.0
-        imp_yr = 0.5 * imp_y
-        norm = math.sqrt(imp_r * imp_r + imp_yr * imp_yr)
-        if norm > limit:
-            imp_r *= limit / norm
-            imp_yr *= limit / norm
-            saturated = 1.0
-        imp_y = imp_yl + imp_yr
+        gen, lim_l = mode_of(unlimited_current(w0_l, i0_l, u_l, p), w0_l, p)
+        g_l = gear_gain(gen, p)
+        gen, lim_r = mode_of(unlimited_current(w0_r, i0_r, u_r, p), w0_r, p)
+        g_r = gear_gain(gen, p)
+        wm_l = wg_l = wm_r = wg_r = math.nan
+        for n_pass in range(MAX_MODE_PASSES + 1):
+            wf_l, je_l, th_l = free_wheel(w0_l, i0_l, u_l, g_l, lim_l, p, dt)
+            wf_r, je_r, th_r = free_wheel(w0_r, i0_r, u_r, g_r, lim_r, p, dt)
+            q1, q2, q3 = (
+                1.0 / mass + b * b / inertia,
+                1.0 / mass - b * b / inertia,
+                axle_x * b / inertia,
+            )
+            k00, k01, k02, k11, k12, k22 = _inverse3(
+                q1 + r * r / je_l, q2, -q3, q1 + r * r / je_r, q3, 1.0 / mass + axle_x**2 / inertia
+            )
+            # rolling end speeds without friction (push only) and their response W to it
+            u_p, v_p, om_p = u_b + dt * px / mass, v_b + dt * py / mass, om + dt * pt / inertia
+            s_l, s_r, s_y = (
+                u_p - om_p * b - r * wf_l,
+                u_p + om_p * b - r * wf_r,
+                v_p + om_p * axle_x,
+            )
+            a_l = wf_l + r * (k00 * s_l + k01 * s_r + k02 * s_y) / je_l
+            a_r = wf_r + r * (k01 * s_l + k11 * s_r + k12 * s_y) / je_r
+            w00 = (1.0 - r * r * k00 / je_l) / je_l
+            w01 = -r * r * k01 / (je_l * je_r)
+            w11 = (1.0 - r * r * k11 / je_r) / je_r
+            det = w00 * w11 - w01 * w01
+            held, f_l, f_r, cx, cy = full_stop(
+                -(w11 * a_l - w01 * a_r) / det, -(w00 * a_r - w01 * a_l) / det, t_c, t_c,
+                a_x, a_x, -a_y, a_y, p[_CASTER_DRAG] * dt,
+            )  # fmt: skip
+            if not held:  # moving: kinetic caster drag along the caster's velocity
+                cx, cy = kin_x, kin_y
+                dom = caster_x * cy / inertia
+                d_l, d_r = cx / mass - dom * b, cx / mass + dom * b
+                d_y = cy / mass + dom * axle_x
+                a_l += r * (k00 * d_l + k01 * d_r + k02 * d_y) / je_l
+                a_r += r * (k01 * d_l + k11 * d_r + k12 * d_y) / je_r
+                f_l, f_r = wheel_friction(a_l, a_r, w00, w01, w11, t_c, t_c)
 
-        # 3. chassis force and torque (world frame) for pymunk
-        f_x = (imp_l + imp_r) / dt + ext_x
-        f_y = imp_y / dt + ext_y
+            # tyre impulses with friction and caster, projected on the friction circles
+            u_p += cx / mass
+            v_p += cy / mass
+            om_p += caster_x * cy / inertia
+            s_l = u_p - om_p * b - r * (wf_l + f_l / je_l)
+            s_r = u_p + om_p * b - r * (wf_r + f_r / je_r)
+            s_y = v_p + om_p * axle_x
+            imp_l = -(k00 * s_l + k01 * s_r + k02 * s_y)
+            imp_r = -(k01 * s_l + k11 * s_r + k12 * s_y)
+            imp_y = -(k02 * s_l + k12 * s_r + k22 * s_y)
+            limit = p[_TRACTION] * dt
+            saturated = 0.0
+            imp_yl, imp_yr = 0.5 * imp_y, 0.5 * imp_y
+            norm = math.sqrt(imp_l * imp_l + imp_yl * imp_yl)
+            if norm > limit:  # sliding tyre: the wheel spins on its own
+                imp_l, imp_yl = imp_l * limit / norm, imp_yl * limit / norm
+                f_l = min(t_c, max(-t_c, -(je_l * wf_l - r * imp_l)))
+                saturated = 1.0
+            norm = math.sqrt(imp_r * imp_r + imp_yr * imp_yr)
+            if norm > limit:
+                imp_r, imp_yr = imp_r * limit / norm, imp_yr * limit / norm
+                f_r = min(t_c, max(-t_c, -(je_r * wf_r - r * imp_r)))
+                saturated = 1.0
+            imp_y = imp_yl + imp_yr
+
+            w1_l = wf_l + (f_l - r * imp_l) / je_l
+            w1_r = wf_r + (f_r - r * imp_r) / je_r
+            wt_l = (1.0 - th_l) * w0_l + th_l * w1_l
+            wt_r = (1.0 - th_r) * w0_r + th_r * w1_r
+            iu_l = unlimited_current(wt_l, i0_l, u_l, p)
+            iu_r = unlimited_current(wt_r, i0_r, u_r, p)
+            if n_pass == MAX_MODE_PASSES:
+                break  # the fallback solve
+            want_l, new_lim_l = mode_of(iu_l, wt_l, p)
+            want_r, new_lim_r = mode_of(iu_r, wt_r, p)
+            g_l, ok_l, wm_l, wg_l = next_gain(g_l, want_l, wt_l, wm_l, wg_l, p)
+            g_r, ok_r, wm_r, wg_r = next_gain(g_r, want_r, wt_r, wm_r, wg_r, p)
+            if ok_l and ok_r and new_lim_l == lim_l and new_lim_r == lim_r:
+                break
+            if n_pass == MAX_MODE_PASSES - 1:
+                # unsettled (near-massless wheels at the limit): solve once more without
+                # the limit, whose back-EMF damping keeps the step bounded; the driver
+                # then clips the end currents
+                lim_l = lim_r = 0.0
+            else:  # a limit seen on the other side moves to "unlimited" first
+                lim_l = new_lim_l if new_lim_l * lim_l >= 0.0 else 0.0
+                lim_r = new_lim_r if new_lim_r * lim_r >= 0.0 else 0.0
+
+        # chassis force and torque (world frame) for pymunk
+        f_x = (imp_l + imp_r + cx) / dt + px
+        f_y = (imp_y + cy) / dt + py
+        torque = (b * (imp_r - imp_l) + axle_x * imp_y + caster_x * cy) / dt + pt
         out_force[i, 0] = c * f_x - s * f_y
         out_force[i, 1] = s * f_x + c * f_y
-        out_force[i, 2] = (b * (imp_r - imp_l) + axle_x * imp_y) / dt + ext_t
+        out_force[i, 2] = torque
 
-        # wheel speeds and currents at the end of the step; energy bookkeeping
-        e_in, e_cu, e_fr = 0.0, 0.0, 0.0
+        # end and mid-step chassis velocity (psi frame), residual slips
+        u_e = u_b + dt * f_x / mass
+        v_e = v_b + dt * f_y / mass
+        om_e = om + dt * torque / inertia
+        diag[i, 3] = u_e - om_e * b - r * w1_l
+        diag[i, 4] = u_e + om_e * b - r * w1_r
+        diag[i, 5] = v_e + om_e * axle_x
+        diag[i, 6] = max(diag[i, 6], saturated)
+        u_m, v_m, om_m = 0.5 * (u_b + u_e), 0.5 * (v_b + v_e), 0.5 * (om + om_e)
+
+        # wheel state and energy bookkeeping (docs/physics.md, "Energy")
+        e_in = e_cu = e_gear = e_num = 0.0
+        e_fr = -imp_l * (u_m - om_m * b - r * wt_l) - imp_r * (u_m + om_m * b - r * wt_r)
+        e_fr -= imp_y * (v_m + om_m * axle_x) + cx * u_m + cy * (v_m + om_m * caster_x)
+        res, ind, emf, j_w = p[_RES], p[_IND], p[_EMF], p[_J_W]
+        limited = 0.0
         for j in range(2):
-            imp = imp_l if j == 0 else imp_r
-            u = u_l if j == 0 else u_r
-            om_old = wheel[i, j]
-            om_new = (w_free_l if j == 0 else w_free_r) - r * imp / j_eff
-            om_bar = 0.5 * (om_old + om_new)
-            i_ss = (u - emf * om_bar) / res
-            i_bar = (1.0 - phi) * i_ss + phi * wheel[i, 2 + j]
-            wheel[i, j] = om_new
-            wheel[i, 2 + j] = i_ss + (wheel[i, 2 + j] - i_ss) * decay
-            sat = min(1.0, max(-1.0, om_old / WHEEL_SPEED_EPS))
-            e_in += u * i_bar * dt
-            e_cu += res * i_bar * i_bar * dt
-            gear_loss = (emf * i_bar - drive * i_bar) * om_bar
-            e_fr += (gear_loss + p[_B_VISC] * om_bar * om_bar + tau_c * sat * om_bar) * dt
-        e_fr += scale_c * speed_c * speed_c * dt
+            left = j == 0
+            u = u_l if left else u_r
+            i0, w0, w1 = (i0_l, w0_l, w1_l) if left else (i0_r, w0_r, w1_r)
+            wt, tht, fj = (wt_l, th_l, f_l) if left else (wt_r, th_r, f_r)
+            g, lim = (g_l, lim_l) if left else (g_r, lim_r)
+            if lim != 0.0:
+                i_bar = i1 = lim * p[_I_MAX]
+                u_eff = res * i_bar + emf * wt + ind * (i_bar - i0) / dt
+                e_cu += res * i_bar * i_bar * dt + 0.5 * ind * (i_bar - i0) ** 2
+                limited = 1.0
+            else:
+                i_ss = (u - emf * wt) / res
+                i_bar = (1.0 - p[_PHI]) * i_ss + p[_PHI] * i0
+                i_end = i_ss + (i0 - i_ss) * p[_DECAY]
+                # beyond the limit only after an unsettled step: the driver clips it and
+                # the magnetic energy it removes is lost in the driver (booked as copper)
+                i1 = min(p[_I_MAX], max(-p[_I_MAX], i_end))
+                u_eff = u
+                di = i0 - i_ss
+                e_cu += res * dt * (i_ss * i_ss + di * (2.0 * i_ss * p[_PHI] + di * p[_PHI2]))
+                e_cu += 0.5 * ind * (i_end * i_end - i1 * i1)
+            wheel[i, j] = w1
+            wheel[i, 2 + j] = i1
+            e_in += u_eff * i_bar * dt
+            e_gear += (emf - g) * i_bar * wt * dt
+            e_fr += p[_B_VISC] * wt * wt * dt - fj * wt
+            e_num += (tht - 0.5) * j_w * (w1 - w0) ** 2
         diag[i, 0] += e_in
         diag[i, 1] += e_cu
         diag[i, 2] += e_fr
-        # residual slip the friction limit left (zero while rolling)
-        du = (imp_l + imp_r) / mass
-        dom = (b * (imp_r - imp_l) + axle_x * imp_y) / inertia
-        diag[i, 3] = s_l + du - b * dom + r * r * imp_l / j_eff
-        diag[i, 4] = s_r + du + b * dom + r * r * imp_r / j_eff
-        diag[i, 5] = s_y + imp_y / mass + axle_x * dom
-        diag[i, 6] = max(diag[i, 6], saturated)
+        diag[i, 7] += e_gear
+        diag[i, 8] += e_num
+        diag[i, 9] += (px * u_m + py * v_m + pt * om_m) * dt
+        diag[i, 10] = max(diag[i, 10], limited)
 
 
 @numba.njit(cache=True)

@@ -26,6 +26,7 @@ import pymunk.batch as pb
 from annav_gym.params import RobotParams
 from annav_gym.physics import core
 from annav_gym.physics.batch_io import BodyIO
+from annav_gym.physics.rows import derive_row
 
 ROBOT_COLLISION_TYPE = 1
 WALL_COLLISION_TYPE = 2
@@ -115,7 +116,7 @@ class DiffDriveWorld:
         self.walls = tuple(walls)
         self.space.on_collision(ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, begin=self._on_hit)
 
-        self.prm = np.stack([core.derive_row(p, self.physics_dt) for p in self.params])
+        self.prm = np.stack([derive_row(p, self.physics_dt) for p in self.params])
         self._derived: dict[int, RobotParams] = dict(enumerate(self.params))
         self.wheel = np.zeros((self.n, core.N_WHEEL))
         self.diag = np.zeros((self.n, core.N_DIAG))
@@ -183,7 +184,7 @@ class DiffDriveWorld:
         body.mass = params.chassis.mass_kg
         body.moment = params.chassis.yaw_inertia_kgm2
         if params != self._derived.get(k):
-            self.prm[k] = core.derive_row(params, self.physics_dt)
+            self.prm[k] = derive_row(params, self.physics_dt)
             self._derived[k] = params
 
     def reset(
@@ -257,3 +258,8 @@ class DiffDriveWorld:
         v2 = st[:, core.B_VX] ** 2 + st[:, core.B_VY] ** 2
         spin = self.wheel[:, 0] ** 2 + self.wheel[:, 1] ** 2
         return 0.5 * (m * v2 + inertia * st[:, core.B_OMEGA] ** 2 + j_w * spin)
+
+    def magnetic_energy(self) -> np.ndarray:
+        """(N,) energy stored in the armature inductances, ``L (i_l^2 + i_r^2) / 2`` [J]."""
+        ind = self.prm[:, core.P["inductance"]]
+        return 0.5 * ind * (self.wheel[:, 2] ** 2 + self.wheel[:, 3] ** 2)

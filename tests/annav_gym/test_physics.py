@@ -7,6 +7,7 @@ import pytest
 
 from annav_gym.params import ChassisParams, pioneer_like
 from annav_gym.physics import DiffDriveWorld, Wall, validate_substeps
+from annav_gym.physics.core import D
 
 DT = 0.01  # the env's default physics step
 
@@ -97,11 +98,12 @@ def test_energy_balance():
     for k in range(300):
         u = 3.0 + 2.0 * np.sin(0.05 * k)
         w.step(np.array([[u, u + 1.0]]), 1)
-        e_in += w.diag[0, 0]
-        e_loss += w.diag[0, 1] + w.diag[0, 2]
-    stored = float(w.kinetic_energy()[0])
+        e_in += w.diag[0, D["energy_in_j"]]
+        e_loss += sum(w.diag[0, D[f"energy_{n}_j"]] for n in ("copper", "friction", "gear"))
+        e_loss += w.diag[0, D["energy_numerical_j"]]
+    stored = float(w.kinetic_energy()[0] + w.magnetic_energy()[0])
     assert e_in > 10.0
-    assert e_in == pytest.approx(e_loss + stored, rel=0.02)
+    assert e_in == pytest.approx(e_loss + stored, rel=1e-9)
     # steady state, per wheel: U i = R i^2 + Ke G omega i, and the wheel torque balances
     drive(w, [5.0, 5.0], 3.0)
     m = p.motor
