@@ -360,11 +360,8 @@ def substep(
         u_b = c * vx + s * vy
         v_b = -s * vx + c * vy
         px, py, pt = c * push[i, 0] + s * push[i, 1], -s * push[i, 0] + c * push[i, 1], push[i, 2]
-        vc_x, vc_y = u_b, v_b + om * caster_x
-        speed_c = math.sqrt(vc_x * vc_x + vc_y * vc_y)
-        kin_x = -p[_CASTER_DRAG] * dt * vc_x / max(speed_c, p[_CASTER_EPS_X])
-        kin_y = -p[_CASTER_DRAG] * dt * vc_y / max(speed_c, p[_CASTER_EPS_Y])
-        # rolling: caster impulse C = A (generalised impulse), A = J_c^-T
+        # rolling: caster velocity J_c w and caster impulse C = A (generalised impulse),
+        # A = J_c^-T
         a_x, a_y = 1.0 / r, b / (p[_CASTER_ARM] * r)
 
         gen, lim_l = mode_of(unlimited_current(w0_l, i0_l, u_l, p), w0_l, p)
@@ -400,8 +397,11 @@ def substep(
                 -(w11 * a_l - w01 * a_r) / det, -(w00 * a_r - w01 * a_l) / det, t_c, t_c,
                 a_x, a_x, -a_y, a_y, p[_CASTER_DRAG] * dt,
             )  # fmt: skip
-            if not held:  # moving: kinetic caster drag along the caster's velocity
-                cx, cy = kin_x, kin_y
+            if not held:  # moving: kinetic drag along the caster's predicted velocity
+                vc_x, vc_y = 0.5 * r * (a_l + a_r), 0.5 * (a_r - a_l) / a_y
+                speed_c = math.sqrt(vc_x * vc_x + vc_y * vc_y)
+                cx = -p[_CASTER_DRAG] * dt * vc_x / max(speed_c, p[_CASTER_EPS_X])
+                cy = -p[_CASTER_DRAG] * dt * vc_y / max(speed_c, p[_CASTER_EPS_Y])
                 dom = caster_x * cy / inertia
                 d_l, d_r = cx / mass - dom * b, cx / mass + dom * b
                 d_y = cy / mass + dom * axle_x
