@@ -70,3 +70,29 @@ def test_with_changes_and_unknown_preset():
     with pytest.raises(ValueError, match="pioneer_like"):
         make_robot("nope")
     assert isinstance(make_robot("small_lab_robot"), RobotParams)
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, math.nan, math.inf])
+def test_current_limit_must_be_positive_and_finite(value):
+    with pytest.raises(ValueError, match=f"MotorParams.current_limit_a.*{value!r}"):
+        MotorParams(current_limit_a=value)
+
+
+@pytest.mark.parametrize("factory", [pioneer_like, small_lab_robot])
+def test_default_current_limit_is_a_quarter_of_stall(factory):
+    m = factory().motor
+    assert m.current_limit_a == pytest.approx(0.25 * m.voltage_max_v / m.resistance_ohm, rel=0.01)
+
+
+def test_breakaway_voltage_and_limited_torque():
+    p = pioneer_like()
+    m = p.motor
+    gain = m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a
+    assert p.limited_wheel_torque_nm == pytest.approx(gain * m.current_limit_a)
+    u_b = p.breakaway_voltage_v
+    assert gain * u_b / m.resistance_ohm == pytest.approx(p.resisting_torque_nm)
+    assert p.steady_state_wheel_speed(0.999 * u_b) == 0.0 < p.steady_state_wheel_speed(1.001 * u_b)
+    assert p.wheel_coulomb_torque_nm < p.resisting_torque_nm  # the caster's share on top
+    weak = MotorParams(current_limit_a=0.1)  # limited torque below the resisting torque
+    assert RobotParams(motor=weak).breakaway_voltage_v == math.inf
+    assert RobotParams(motor=weak).steady_state_wheel_speed(12.0) == 0.0
