@@ -169,7 +169,7 @@ def _agrees(w: float, sigma: float, scale: float) -> bool:
     return w * sigma >= -_TOL * scale
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def wheel_friction(
     a0: float, a1: float, w00: float, w01: float, w11: float, t0: float, t1: float
 ) -> tuple[float, float]:
@@ -244,7 +244,7 @@ def _edge(
     return f_var, e0 * e0 + e1 * e1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def full_stop(
     g0: float,
     g1: float,
@@ -317,7 +317,8 @@ def _inverse3(k00, k01, k02, k11, k12, k22):  # type: ignore[no-untyped-def]
     c11 = k00 * k22 - k02 * k02
     c12 = k01 * k02 - k00 * k12
     c22 = k00 * k11 - k01 * k01
-    return c00 / det, c01 / det, c02 / det, c11 / det, c12 / det, c22 / det
+    inv = 1.0 / det
+    return c00 * inv, c01 * inv, c02 * inv, c11 * inv, c12 * inv, c22 * inv
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -361,8 +362,12 @@ def substep(
         v_b = -s * vx + c * vy
         px, py, pt = c * push[i, 0] + s * push[i, 1], -s * push[i, 0] + c * push[i, 1], push[i, 2]
         # rolling: caster velocity J_c w and caster impulse C = A (generalised impulse),
-        # A = J_c^-T
+        # A = J_c^-T; the caster adds at most |J_c^T C| <= (r / 2)(1 + |arm| / b) D dt
         a_x, a_y = 1.0 / r, b / (p[_CASTER_ARM] * r)
+        c_max = p[_CASTER_DRAG] * dt
+        reach = t_c + 0.5 * r * (1.0 + abs(p[_CASTER_ARM]) / b) * c_max
+        im, ii = 1.0 / mass, 1.0 / inertia
+        q1, q2, q3 = im + b * b * ii, im - b * b * ii, axle_x * b * ii
 
         gen, lim_l = mode_of(unlimited_current(w0_l, i0_l, u_l, p), w0_l, p)
         g_l = gear_gain(gen, p)
@@ -372,49 +377,49 @@ def substep(
         for n_pass in range(MAX_MODE_PASSES + 1):
             wf_l, je_l, th_l = free_wheel(w0_l, i0_l, u_l, g_l, lim_l, p, dt)
             wf_r, je_r, th_r = free_wheel(w0_r, i0_r, u_r, g_r, lim_r, p, dt)
-            q1, q2, q3 = (
-                1.0 / mass + b * b / inertia,
-                1.0 / mass - b * b / inertia,
-                axle_x * b / inertia,
-            )
+            ij_l, ij_r = 1.0 / je_l, 1.0 / je_r
             k00, k01, k02, k11, k12, k22 = _inverse3(
-                q1 + r * r / je_l, q2, -q3, q1 + r * r / je_r, q3, 1.0 / mass + axle_x**2 / inertia
+                q1 + r * r * ij_l, q2, -q3, q1 + r * r * ij_r, q3, im + axle_x * axle_x * ii
             )
             # rolling end speeds without friction (push only) and their response W to it
-            u_p, v_p, om_p = u_b + dt * px / mass, v_b + dt * py / mass, om + dt * pt / inertia
+            u_p, v_p, om_p = u_b + dt * px * im, v_b + dt * py * im, om + dt * pt * ii
             s_l, s_r, s_y = (
                 u_p - om_p * b - r * wf_l,
                 u_p + om_p * b - r * wf_r,
                 v_p + om_p * axle_x,
             )
-            a_l = wf_l + r * (k00 * s_l + k01 * s_r + k02 * s_y) / je_l
-            a_r = wf_r + r * (k01 * s_l + k11 * s_r + k12 * s_y) / je_r
-            w00 = (1.0 - r * r * k00 / je_l) / je_l
-            w01 = -r * r * k01 / (je_l * je_r)
-            w11 = (1.0 - r * r * k11 / je_r) / je_r
-            det = w00 * w11 - w01 * w01
-            held, f_l, f_r, cx, cy = full_stop(
-                -(w11 * a_l - w01 * a_r) / det, -(w00 * a_r - w01 * a_l) / det, t_c, t_c,
-                a_x, a_x, -a_y, a_y, p[_CASTER_DRAG] * dt,
-            )  # fmt: skip
+            a_l = wf_l + r * (k00 * s_l + k01 * s_r + k02 * s_y) * ij_l
+            a_r = wf_r + r * (k01 * s_l + k11 * s_r + k12 * s_y) * ij_r
+            w00 = (1.0 - r * r * k00 * ij_l) * ij_l
+            w01 = -r * r * k01 * ij_l * ij_r
+            w11 = (1.0 - r * r * k11 * ij_r) * ij_r
+            inv_det = 1.0 / (w00 * w11 - w01 * w01)
+            g_stop_l = -(w11 * a_l - w01 * a_r) * inv_det
+            g_stop_r = -(w00 * a_r - w01 * a_l) * inv_det
+            held, f_l, f_r, cx, cy = False, 0.0, 0.0, 0.0, 0.0
+            # (quick reject of a stop that even the full caster drag cannot give)
+            if abs(g_stop_l) <= reach and abs(g_stop_r) <= reach:
+                held, f_l, f_r, cx, cy = full_stop(
+                    g_stop_l, g_stop_r, t_c, t_c, a_x, a_x, -a_y, a_y, c_max
+                )
             if not held:  # moving: kinetic drag along the caster's predicted velocity
                 vc_x, vc_y = 0.5 * r * (a_l + a_r), 0.5 * (a_r - a_l) / a_y
                 speed_c = math.sqrt(vc_x * vc_x + vc_y * vc_y)
-                cx = -p[_CASTER_DRAG] * dt * vc_x / max(speed_c, p[_CASTER_EPS_X])
-                cy = -p[_CASTER_DRAG] * dt * vc_y / max(speed_c, p[_CASTER_EPS_Y])
-                dom = caster_x * cy / inertia
-                d_l, d_r = cx / mass - dom * b, cx / mass + dom * b
-                d_y = cy / mass + dom * axle_x
-                a_l += r * (k00 * d_l + k01 * d_r + k02 * d_y) / je_l
-                a_r += r * (k01 * d_l + k11 * d_r + k12 * d_y) / je_r
+                cx = -c_max * vc_x / max(speed_c, p[_CASTER_EPS_X])
+                cy = -c_max * vc_y / max(speed_c, p[_CASTER_EPS_Y])
+                dom = caster_x * cy * ii
+                d_l, d_r = cx * im - dom * b, cx * im + dom * b
+                d_y = cy * im + dom * axle_x
+                a_l += r * (k00 * d_l + k01 * d_r + k02 * d_y) * ij_l
+                a_r += r * (k01 * d_l + k11 * d_r + k12 * d_y) * ij_r
                 f_l, f_r = wheel_friction(a_l, a_r, w00, w01, w11, t_c, t_c)
 
             # tyre impulses with friction and caster, projected on the friction circles
-            u_p += cx / mass
-            v_p += cy / mass
-            om_p += caster_x * cy / inertia
-            s_l = u_p - om_p * b - r * (wf_l + f_l / je_l)
-            s_r = u_p + om_p * b - r * (wf_r + f_r / je_r)
+            u_p += cx * im
+            v_p += cy * im
+            om_p += caster_x * cy * ii
+            s_l = u_p - om_p * b - r * (wf_l + f_l * ij_l)
+            s_r = u_p + om_p * b - r * (wf_r + f_r * ij_r)
             s_y = v_p + om_p * axle_x
             imp_l = -(k00 * s_l + k01 * s_r + k02 * s_y)
             imp_r = -(k01 * s_l + k11 * s_r + k12 * s_y)
@@ -434,8 +439,8 @@ def substep(
                 saturated = 1.0
             imp_y = imp_yl + imp_yr
 
-            w1_l = wf_l + (f_l - r * imp_l) / je_l
-            w1_r = wf_r + (f_r - r * imp_r) / je_r
+            w1_l = wf_l + (f_l - r * imp_l) * ij_l
+            w1_r = wf_r + (f_r - r * imp_r) * ij_r
             wt_l = (1.0 - th_l) * w0_l + th_l * w1_l
             wt_r = (1.0 - th_r) * w0_r + th_r * w1_r
             iu_l = unlimited_current(wt_l, i0_l, u_l, p)
