@@ -143,7 +143,11 @@ def test_static_friction_holds_the_robot_below_breakaway(fraction):
     # 0.95: the wheels' own friction cannot hold it, the caster's static share must
     p = pioneer_like()
     u = fraction * p.breakaway_voltage_v
-    assert u * 0.8 * 38.3 * 0.0229 / 0.71 > p.wheel_coulomb_torque_nm or fraction < 0.9
+    m = p.motor
+    stall_torque = (
+        m.gear_efficiency * m.gear_ratio * m.torque_constant_nm_per_a * u / m.resistance_ohm
+    )
+    assert (stall_torque > p.wheel_coulomb_torque_nm) == (fraction > 0.9)
     w = started(p, [u, u], 5.0, 0.01)
     r = p.wheel.radius_m
     assert np.max(np.abs(r * w.wheel[0, :2])) <= 1e-4  # 0.1 mm/s at the rim
