@@ -141,6 +141,8 @@ def next_gain(
     gain in between (static gear friction), interpolated from the two solves.
     """
     g_m, g_g = gear_gain(False, p), gear_gain(True, p)
+    if g_m == g_g:  # lossless gear (eta_g = 1): one gain in every quadrant
+        return g, True, wt_m, wt_g
     if g != g_m and g != g_g:
         return g, True, wt_m, wt_g  # interpolated: the stuck gear
     if want_gen == (g == g_g):

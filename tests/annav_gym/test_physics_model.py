@@ -94,8 +94,10 @@ def limited_rise(p, t):
     return v_inf * -np.expm1(-np.asarray(t) * b / j_eq)
 
 
-def test_torque_plateau_at_the_current_limit():
+@pytest.mark.parametrize("eta", [0.8, 1.0])  # (1.0: lossless gear, one gain both ways)
+def test_torque_plateau_at_the_current_limit(eta):
     p = pioneer_like()
+    p = replace(p, motor=replace(p.motor, gear_efficiency=eta))
     m = p.motor
     assert m.voltage_max_v / m.resistance_ohm > 3 * m.current_limit_a  # the limit binds
     w = DiffDriveWorld(p, physics_dt=0.01)
