@@ -327,3 +327,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:  # read-only or full disk, a path that is a file, ...
         where = f" ({exc.filename})" if exc.filename else ""
         parser.exit(2, f"annav-bench: error: {exc.strerror or exc}{where}\n")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -107,7 +107,7 @@ def test_plan_groups_seeds_and_falls_back_where_env_arguments_differ():
 
 
 def test_robots_lost_early_stop_being_recorded():
-    seeds = (3, 0, 1, 2)  # any order: robot i runs seeds[i]
+    seeds = (5, 0, 1, 2)  # any order: robot i runs seeds[i]
     for agent in AGENTS:
         got = run_group(Group(agent, LOSING, seeds, STEPS))
         expected = [run_task(Task(agent, LOSING, k, STEPS)) for k in seeds]
