@@ -28,11 +28,11 @@ from agents.rl.policy import ALGOS, ObsNormalizer, SB3Agent
 from agents.rl.residual import DEFAULT_SCALE
 from agents.rl.zoo import load_hyperparams, parse_policy_kwargs, validate_hyperparams
 from benchmarks.episode import rollout
-from benchmarks.scenarios import get
+from benchmarks.scenarios import get, select
 
-VALIDATION = (("nominal-figure-eight", 1000), ("nominal-circle", 1001), ("payload-x2", 1002),
-              ("nominal-random-spline", 1003))  # fmt: skip
-"""Validation episodes (scenario, seed): seeds no benchmark run uses."""
+VALIDATION = tuple((s.name, 1000 + k) for k, s in enumerate(select(suite="v2", split="tune")))
+"""Validation episodes (scenario, seed): one per scenario of suite v2's ``tune`` split, with
+seeds (1000 + k) no benchmark run uses. Model selection never sees the ``test`` split."""
 
 
 @dataclass(frozen=True)
