@@ -133,7 +133,7 @@ def write_figures(runs: dict[str, PaperRun], out_dir: Path) -> None:
 
     panels = [
         ("V (eq. 7)", [(r.t_s, r.lyapunov, "-", f"{c}) V") for c, r in cases.items()]),
-        ("dV/dt [1/s]", [(r.t_s, r.lyapunov_dot, "-", f"{c}) dV/dt") for c, r in cases.items()]),
+        ("dV/dt [m^2/s]", [(r.t_s, r.lyapunov_dot, "-", f"{c}) dV/dt") for c, r in cases.items()]),
     ]
     title = "Eq. 7 along the fig. 6 runs (eq. 8 claims dV/dt <= 0; dots: dV/dt > 0)"
     fig, axes = _panels(title, panels)

@@ -31,6 +31,27 @@ from benchmarks.paper.run import (
     run_episode,
 )
 
+FAMILIES: dict[str, dict[str, float]] = {
+    "figure_eight": TRAJECTORY_KWARGS,
+    "circle": {"radius": 1.0, "speed": 0.4},
+    "line": {"speed": 0.4},
+    "lissajous": {"half_width": 2.0, "half_height": 1.5, "speed": 0.5},
+}
+"""Reference families of the velocity-tracking verdict (fig. 6a start): the paper's claim is
+judged on each, ``lissajous`` a curve the controller was never designed or tuned on."""
+LEARNING_S = 10.0
+"""The learning transient: the "after learning" verdicts use the steps from here on [s]."""
+TIE_MPS = 1e-3
+"""Two RMS velocity errors both below this, or within 5 % of each other, are a tie [m/s]."""
+VERDICTS = {1.0: "ff better", 0.5: "tie", 0.0: "PID better"}
+
+
+def verdict(ff: float, pid: float) -> float:
+    """1 if the feed-forward's RMS error is lower, 0 if higher, 0.5 for a tie (see TIE_MPS)."""
+    if max(ff, pid) < TIE_MPS or abs(ff - pid) <= 0.05 * max(ff, pid):
+        return 0.5
+    return 1.0 if ff < pid else 0.0
+
 
 # ------------------------------------------------------------------------- numbers
 def _rms(x: np.ndarray) -> float:
@@ -47,11 +68,21 @@ def _fb_share(run: PaperRun, window: slice) -> float:
 def _numbers(runs: dict[str, PaperRun]) -> dict[str, float]:
     """The key numbers behind the figures and the claims (see :func:`reproduce_paper`)."""
     out: dict[str, float] = {}
-    for name in ("pid", "ff", "pid_circle", "ff_circle"):
+    for name in ("pid", "ff"):
         err = runs[name].velocity_error
         out[f"rms_vel_err_{name}"] = _rms(err)
         out[f"rms_v_err_{name}_mps"] = _rms(err[:, 0])
         out[f"rms_w_err_{name}_radps"] = _rms(err[:, 1])
+    for family in FAMILIES:
+        for name in ("pid", "ff"):
+            run = runs[f"{name}_{family}"]
+            after = run.t_s[:-1] >= LEARNING_S - 1e-9
+            out[f"rms_vel_err_{name}_{family}"] = _rms(run.velocity_error)
+            out[f"rms_vel_err_{name}_{family}_late"] = _rms(run.velocity_error[after])
+        for part in ("", "_late"):
+            out[f"ff_beats_pid_{family}{part}"] = verdict(
+                out[f"rms_vel_err_ff_{family}{part}"], out[f"rms_vel_err_pid_{family}{part}"]
+            )
     ff, five = runs["ff"], round(5.0 / runs["ff"].control_dt)
     for part in ("u", "u_fb", "u_ff"):
         out[f"max_abs_{part}_v"] = float(np.abs(getattr(ff, part)).max())
@@ -74,7 +105,10 @@ def _numbers(runs: dict[str, PaperRun]) -> dict[str, float]:
         # the same with perfect velocity tracking (eta = eta_c): only eq 8's omitted term
         ideal = lyapunov_paper_dot(run.e_p[:-1], run.eta_r[:-1], run.eta_c, run.gains)
         out[f"share_dVdt_pos_ideal_{c}"] = float(np.mean(ideal > 0.0))
-    out["claim_ff_beats_pid"] = float(out["rms_vel_err_ff"] < out["rms_vel_err_pid"])
+    # the paper's claim, judged on every family after the learning transient: never worse
+    # than PID alone, and better where PID alone leaves an error (not a tie at zero)
+    late = [out[f"ff_beats_pid_{f}_late"] for f in FAMILIES]
+    out["claim_ff_beats_pid"] = float(min(late) >= 0.5 and max(late) == 1.0)
     worst = max(out["max_eta_c_err_after_2s_a"], out["max_eta_c_err_after_2s_b"])
     out["claim_error_norm_bounded"] = float(worst < 0.1)
     out["claim_converges_both"] = float(
@@ -114,10 +148,7 @@ def _report(n: dict[str, float], runs: dict[str, PaperRun], seconds: float) -> s
         f"- Figs 2, 3, 5: RMS of v_c - v {n['rms_v_err_pid_mps']:.4f} m/s (PID) vs "
         f"{n['rms_v_err_ff_mps']:.4f} m/s (feed-forward); of w_c - w "
         f"{n['rms_w_err_pid_radps']:.4f} vs {n['rms_w_err_ff_radps']:.4f} rad/s; of "
-        f"||eta_c - eta|| {n['rms_vel_err_pid']:.4f} vs {n['rms_vel_err_ff']:.4f}. For "
-        "contrast, on a 1 m circle at 0.4 m/s (constant eta_r, same start): "
-        f"{n['rms_vel_err_pid_circle']:.4f} (PID) vs {n['rms_vel_err_ff_circle']:.4f} "
-        "(feed-forward).",
+        f"||eta_c - eta|| {n['rms_vel_err_pid']:.4f} vs {n['rms_vel_err_ff']:.4f}.",
         f"- Fig 4: max |U| {n['max_abs_u_v']:.2f} V (|U_fb| {n['max_abs_u_fb_v']:.2f} V, "
         f"|U_ff| {n['max_abs_u_ff_v']:.2f} V); feedback share mean||U_fb|| / mean||u|| "
         f"{n['fb_share_first_5s']:.2f} in the first 5 s, {n['fb_share_last_5s']:.2f} in the "
@@ -142,7 +173,7 @@ def _report(n: dict[str, float], runs: dict[str, PaperRun], seconds: float) -> s
         lines.append(
             f"- Lyapunov, case {c}: max V {n[f'max_V_{c}']:.3g}, final V {n[f'final_V_{c}']:.3g};"
             f" dV/dt > 0 at {100 * n[f'share_dVdt_pos_{c}']:.1f}% of the samples (max "
-            f"{n[f'max_dVdt_{c}']:.3g} 1/s), and at {100 * n[f'share_dVdt_pos_ideal_{c}']:.1f}% "
+            f"{n[f'max_dVdt_{c}']:.3g} m^2/s), and at {100 * n[f'share_dVdt_pos_ideal_{c}']:.1f}% "
             "with eta = eta_c at the same errors (perfect velocity tracking)."
         )
     lines += [
@@ -159,8 +190,23 @@ def _report(n: dict[str, float], runs: dict[str, PaperRun], seconds: float) -> s
         "",
         "## The paper's qualitative claims",
         "",
-        f"1. {verdict['claim_ff_beats_pid']}: the feed-forward beats PID on velocity tracking "
-        f"(RMS ||eta_c - eta|| {n['rms_vel_err_ff']:.4f} vs {n['rms_vel_err_pid']:.4f}).",
+        f"1. {verdict['claim_ff_beats_pid']}: after the learning transient (from "
+        f"{LEARNING_S:g} s on) the feed-forward is never worse than PID on velocity tracking, "
+        f"and better where PID leaves an error (a tie: both below {TIE_MPS:g} m/s or within "
+        "5 %); per family, RMS ||eta_c - eta|| feed-forward vs PID, whole episode and after "
+        "the transient:",
+        "",
+        "   | family | whole episode | verdict | after the transient | verdict |",
+        "   |---|---|---|---|---|",
+        *(
+            f"   | {f} | {n[f'rms_vel_err_ff_{f}']:.4f} vs {n[f'rms_vel_err_pid_{f}']:.4f} | "
+            f"{'ff better' if n[f'ff_beats_pid_{f}'] else 'PID better'} | "
+            f"{n[f'rms_vel_err_ff_{f}_late']:.4f} vs {n[f'rms_vel_err_pid_{f}_late']:.4f} | "
+            f"{'ff better' if n[f'ff_beats_pid_{f}_late'] else 'PID better'} |"
+            for f in FAMILIES
+        ),
+        "",
+        "   " + _family_summary(n),
         f"2. {verdict['claim_error_norm_bounded']}: ||eta_c - eta|| is bounded and small after "
         "the first 2 s (max "
         f"{max(n['max_eta_c_err_after_2s_a'], n['max_eta_c_err_after_2s_b']):.4f} < 0.1).",
@@ -175,11 +221,31 @@ def _report(n: dict[str, float], runs: dict[str, PaperRun], seconds: float) -> s
     return "\n".join(lines)
 
 
+def _family_summary(n: dict[str, float]) -> str:
+    """Which form of the velocity-tracking claim holds, in words."""
+
+    def which(part: str, value: float) -> list[str]:
+        return [f for f in FAMILIES if n[f"ff_beats_pid_{f}{part}"] == value]
+
+    parts = []
+    for part, when in (("", "over the whole episode"), ("_late", "after the transient")):
+        counts = [f"{VERDICTS[v]} on {', '.join(which(part, v))}" for v in VERDICTS
+                  if which(part, v)]  # fmt: skip
+        parts.append(f"{when[0].upper()}{when[1:]}: " + "; ".join(counts) + ".")
+    costly = [f for f in FAMILIES
+              if n[f"ff_beats_pid_{f}"] == 0.0 and n[f"ff_beats_pid_{f}_late"] > 0.0]  # fmt: skip
+    if costly:
+        parts.append(f"On {', '.join(costly)} the first seconds of learning cost more than the "
+                     "network later gains: the whole-episode verdict goes to PID.")  # fmt: skip
+    return " ".join(parts)
+
+
 def reproduce_paper(out_dir: Path, seconds: float = 30.0) -> dict[str, float]:
     """Run the paper's episodes, write the figures, the report and the numbers.
 
     Episodes: PID-only and paper agent from the fig-6a start, the paper agent from the
-    fig-6b start (all on :data:`TRAJECTORY`), and PID vs paper on a 1 m circle for contrast.
+    fig-6b start (all on :data:`TRAJECTORY`), and PID vs paper from the fig-6a start on
+    every family of :data:`FAMILIES` (the velocity-tracking verdict per family).
 
     Args:
         out_dir: Output directory (created if missing).
@@ -187,7 +253,9 @@ def reproduce_paper(out_dir: Path, seconds: float = 30.0) -> dict[str, float]:
 
     Returns:
         The key numbers (also in ``out_dir/paper_numbers.json``, NaN there as null): RMS
-        velocity errors ``rms_vel_err_{pid,ff}``, ``fig6{a,b}_{initial,final}_pos_err_m``,
+        velocity errors ``rms_vel_err_{pid,ff}`` (figure-eight) and per family
+        ``rms_vel_err_{pid,ff}_<family>[_late]`` with the verdicts
+        ``ff_beats_pid_<family>[_late]`` (1, 0.5 tie, 0), ``fig6{a,b}_{initial,final}_pos_err_m``,
         ``max_eta_c_err_after_2s_{a,b}``, Lyapunov statistics, and the claims as 0/1 floats
         ``claim_ff_beats_pid``, ``claim_error_norm_bounded`` and ``claim_converges_both``.
     """
@@ -203,10 +271,12 @@ def reproduce_paper(out_dir: Path, seconds: float = 30.0) -> dict[str, float]:
         q0, gains = CASES[case]
         return run_episode(agent, traj, q0, gains, seconds, None, 0, kw)
 
-    circle = {"radius": 1.0, "speed": 0.4}
     runs = {"pid": run("pid", "a"), "a": run("paper", "a"), "b": run("paper", "b")}
-    runs.update(ff=runs["a"], pid_circle=run("pid", "a", "circle", circle))
-    runs["ff_circle"] = run("paper", "a", "circle", circle)
+    runs["ff"] = runs["a"]
+    for family, kw in FAMILIES.items():
+        same = family == TRAJECTORY
+        runs[f"pid_{family}"] = runs["pid"] if same else run("pid", "a", family, kw)
+        runs[f"ff_{family}"] = runs["a"] if same else run("paper", "a", family, kw)
     numbers = _numbers(runs)
     write_figures(runs, out_dir)
     (out_dir / "paper_reproduction.md").write_text(_report(numbers, runs, seconds))

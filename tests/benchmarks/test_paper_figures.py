@@ -127,3 +127,28 @@ def test_run_episode_rejects_bad_arguments():
         run_episode("ideal", "circle", q0, gains)
     with pytest.raises(ValueError, match="seconds"):
         run_episode("pid", "circle", q0, gains, seconds=0.0)
+
+
+def test_the_velocity_claim_is_judged_per_family_whole_and_after_learning(reproduction):
+    from benchmarks.paper.reproduce import FAMILIES, VERDICTS, verdict
+
+    out, n = reproduction
+    report = (out / "paper_reproduction.md").read_text()
+    for family in FAMILIES:
+        for part in ("", "_late"):
+            ff, pid = n[f"rms_vel_err_ff_{family}{part}"], n[f"rms_vel_err_pid_{family}{part}"]
+            assert n[f"ff_beats_pid_{family}{part}"] == verdict(ff, pid)
+        row = next(ln for ln in report.splitlines() if ln.strip().startswith(f"| {family} |"))
+        assert row.count(VERDICTS[n[f"ff_beats_pid_{family}"]]) >= 1
+        assert f"{n[f'rms_vel_err_ff_{family}_late']:.4f}" in row
+    late = [n[f"ff_beats_pid_{f}_late"] for f in FAMILIES]
+    assert n["claim_ff_beats_pid"] == float(min(late) >= 0.5 and max(late) == 1.0)
+    assert "m^2/s" in report and "1/s)" not in report  # V is in m^2: dV/dt in m^2/s
+
+
+def test_verdicts_call_near_zero_and_near_equal_errors_a_tie():
+    from benchmarks.paper.reproduce import verdict
+
+    assert verdict(0.004, 0.010) == 1.0 and verdict(0.010, 0.004) == 0.0
+    assert verdict(2e-5, 9e-5) == 0.5  # both below 1 mm/s: nothing to beat
+    assert verdict(0.0100, 0.0104) == 0.5  # within 5 %
