@@ -71,7 +71,7 @@ def _out_dir(text: str | None, default: str, option: str = "--out") -> Path:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from benchmarks.registry import AGENTS
+    from benchmarks.registry import AGENTS, entry_point_agents
     from benchmarks.scenarios import all_scenarios
 
     print(f"Scenarios (suite {args.suite}):")
@@ -81,6 +81,11 @@ def _list(args: argparse.Namespace) -> int:
     for spec in AGENTS.values():
         flag = "" if spec.default else " (not run by default)"
         print(f"  {spec.name:24s} {spec.description}{flag}")
+    for name, path in entry_point_agents().items():
+        print(f"  {name:24s} {path} (installed package; not run by default)")
+    print(
+        "\n  or any 'package.module:attr': a factory (context, scenario) -> Agent, or an agent class"
+    )
     return 0
 
 
@@ -92,6 +97,12 @@ def _run(args: argparse.Namespace) -> int:
 
     agents = _names(args.agents, "--agents") or default_agents()
     names, tags = _names(args.scenarios, "--scenarios"), _names(args.tags, "--tags")
+    from_files = []
+    for path in args.scenario_file or []:
+        from benchmarks.scenario_files import load_scenario_file
+
+        from_files += [scenarios.register(s, replace=True) for s in load_scenario_file(Path(path))]
+    names = names or [s.name for s in from_files]
     if args.quick and not (names or tags):
         names = list(QUICK_SCENARIOS)
     split = args.split if args.split != "all" else None
@@ -118,6 +129,7 @@ def _run(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             vectorized=args.vectorized,
             argv=["annav-bench", *(args.argv or [])],
+            start_method=args.start_method,
         )
     except KeyboardInterrupt:
         print(
@@ -185,9 +197,19 @@ def _perf(args: argparse.Namespace) -> int:
     return suite.main(args.suites)
 
 
+class _Help(argparse.HelpFormatter):
+    """Shows each option's default, unless its help already says it or there is none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS, []):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``annav-bench``."""
-    fmt = argparse.ArgumentDefaultsHelpFormatter
+    fmt = _Help
     parser = argparse.ArgumentParser(
         prog="annav-bench",
         description="Benchmark adaptive and learned controllers on annav-gym tracking tasks.",
@@ -206,6 +228,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--agents", nargs="*", help="agent names (default: all default agents)")
     p.add_argument("--scenarios", nargs="*", help="scenario names (default: the suite's split)")
     p.add_argument("--tags", nargs="*", help="select scenarios by tag (e.g. perturbed)")
+    p.add_argument(
+        "--scenario-file",
+        action="append",
+        metavar="TOML",
+        help="add the scenarios of a TOML file (benchmarks.scenario_files); they run unless "
+        "--scenarios names others",
+    )
     p.add_argument("--suite", default=DEFAULT_SUITE, help="scenario suite (v1, v2)")
     p.add_argument(
         "--split",
@@ -220,6 +249,12 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"episode seeds, e.g. 0-4 or 1,5,9 (default {DEFAULT_SEEDS})",
     )
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument(
+        "--start-method",
+        choices=["fork", "spawn", "forkserver"],
+        default=None,
+        help="how worker processes start (default: fork where available)",
+    )
     p.add_argument(
         "--out",
         help="run directory (default results/default or results/quick); an existing one is resumed",

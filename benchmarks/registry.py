@@ -15,8 +15,11 @@ classical controllers never imports torch or Stable-Baselines3.
 
 from __future__ import annotations
 
+import importlib
+import sys
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from dataclasses import replace as dataclass_replace
 from pathlib import Path
 from typing import Any
 
@@ -51,9 +54,24 @@ class AgentSpec:
     needs_torch: bool = False
 
     def identity(self) -> dict[str, Any]:
-        """What defines the agent for a record's cell hash (name and factory path)."""
+        """What defines the agent for a record's cell hash: name, factory path, version."""
         f = self.factory
-        return {"name": self.name, "factory": f"{f.__module__}:{f.__qualname__}"}
+        module = getattr(f, "__module__", "") or ""
+        return {"name": self.name, "factory": f"{module}:{getattr(f, '__qualname__', repr(f))}",
+                "version": _version_of(module)}  # fmt: skip
+
+
+def _version_of(module: str) -> str:
+    """Version of the distribution that provides ``module`` (``""`` if unknown)."""
+    from importlib import metadata
+
+    top = module.partition(".")[0]
+    if top in ("agents", "benchmarks", "annav_gym"):
+        return metadata.version("annav-gym")
+    for dist in metadata.packages_distributions().get(top, []):
+        return metadata.version(dist)
+    mod = sys.modules.get(top)
+    return str(getattr(mod, "__version__", ""))
 
 
 def paper_config(scenario: Scenario, **fields: Any) -> Any:
@@ -70,7 +88,7 @@ def paper_config(scenario: Scenario, **fields: Any) -> Any:
             f"scenario {scenario.name!r}: agent_overrides {unknown} are not settings of the "
             f"paper agent; valid: {sorted(PaperAgentConfig.__dataclass_fields__)}"
         )
-    return replace(PaperAgentConfig(), **overrides, **fields)
+    return dataclass_replace(PaperAgentConfig(), **overrides, **fields)
 
 
 def _two_level(velocity_loop: str, feedforward: str) -> Callable[[AgentContext, Scenario], Agent]:
@@ -130,12 +148,113 @@ AGENTS: dict[str, AgentSpec] = {
 """Agents by name."""
 
 
-def get_spec(name: str) -> AgentSpec:
-    """The spec of agent ``name``; ``ValueError`` lists the valid names."""
+ENTRY_POINT_GROUP = "annav_gym.agents"
+"""Entry-point group through which installed packages offer agents (``name = "pkg.mod:attr"``)."""
+
+
+def register_agent(
+    name: str,
+    factory: Callable[[AgentContext, Scenario], Agent] | type,
+    description: str = "",
+    *,
+    default: bool = False,
+    batch_exact: bool | None = None,
+    traced: bool | None = None,
+    replace: bool = False,
+) -> AgentSpec:
+    """Add an agent under ``name`` (for scripts; packages use the entry-point group).
+
+    Args:
+        name: Command-line name (new unless ``replace``).
+        factory: ``(context, scenario) -> Agent``, or an agent class built as ``cls(context)``.
+        description: One line for ``annav-bench list``.
+        default: Run by ``annav-bench run`` without ``--agents``.
+        batch_exact: Its batched ``predict`` is bitwise its single-robot one (default:
+            the class's ``batch_exact`` attribute, else False).
+        traced: It leaves an :class:`~agents.base.AgentTrace` in ``last_trace`` (default:
+            the class's ``traced`` attribute, else False).
+        replace: Redefine an existing name.
+
+    With the ``spawn`` start method the workers import your script anew, so register at
+    import time (module level), or give the agent by import path (``module:attr``).
+    """
+    if not name or any(c.isspace() for c in name):
+        raise ValueError(f"agent name must be non-empty without spaces, got {name!r}")
+    if name in AGENTS and not replace:
+        raise ValueError(f"agent {name!r} exists; pass replace=True to redefine it")
+    spec = _spec_of(name, factory, description, default, batch_exact, traced)
+    AGENTS[name] = spec
+    return spec
+
+
+def _spec_of(name: str, obj: Any, description: str = "", default: bool = False,
+             batch_exact: bool | None = None, traced: bool | None = None) -> AgentSpec:  # fmt: skip
+    """An AgentSpec for a factory function or an agent class."""
+    if isinstance(obj, type):
+        if not callable(getattr(obj, "predict", None)):
+            raise ValueError(f"{obj!r} is not an agent class (it has no predict)")
+        cls = obj
+
+        def factory(ctx: AgentContext, scenario: Scenario) -> Agent:
+            agent: Agent = cls(ctx)
+            return agent
+
+        factory.__module__, factory.__qualname__ = cls.__module__, cls.__qualname__
+    elif callable(obj):
+        cls, factory = None, obj
+    else:
+        raise ValueError(f"agent {name!r}: {obj!r} is neither a factory nor an agent class")
+    facts = cls or obj
+    return AgentSpec(
+        name, description or (getattr(obj, "__doc__", None) or name).strip().splitlines()[0],
+        factory, default,
+        bool(getattr(facts, "batch_exact", False)) if batch_exact is None else batch_exact,
+        bool(getattr(facts, "traced", False)) if traced is None else traced,
+    )  # fmt: skip
+
+
+def _import(path: str) -> Any:
+    """The object at ``module:attr`` (``ValueError`` naming what failed)."""
+    module, _, attr = path.partition(":")
+    if not module or not attr:
+        raise ValueError(f"an agent import path looks like 'package.module:attr', got {path!r}")
     try:
+        obj: Any = importlib.import_module(module)
+    except ImportError as exc:
+        raise ValueError(f"cannot import {module!r} for agent {path!r}: {exc}") from None
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"{module!r} has no {attr!r} (agent {path!r})")
+        obj = getattr(obj, part)
+    return obj
+
+
+def entry_point_agents() -> dict[str, str]:
+    """Agents installed packages offer in :data:`ENTRY_POINT_GROUP`: name -> import path."""
+    from importlib import metadata
+
+    return {ep.name: ep.value for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def get_spec(name: str) -> AgentSpec:
+    """The spec of agent ``name``: a registered name, an entry point, or ``module:attr``.
+
+    Raises:
+        ValueError: Unknown (the message lists the valid names), or the import path does
+            not lead to an agent factory or class.
+    """
+    if name in AGENTS:
         return AGENTS[name]
-    except KeyError:
-        raise ValueError(f"unknown agent {name!r}; valid: {', '.join(AGENTS)}") from None
+    path = entry_point_agents().get(name, name)
+    if ":" not in path:
+        known = [*AGENTS, *entry_point_agents()]
+        raise ValueError(
+            f"unknown agent {name!r}; valid: {', '.join(known)}, or an import path "
+            "'package.module:attr' of a factory (context, scenario) -> Agent or an agent class"
+        )
+    spec = _spec_of(name, _import(path))
+    AGENTS[name] = spec  # resolved once per process
+    return spec
 
 
 def make_agent(name: str, ctx: AgentContext, scenario: Scenario) -> Agent:

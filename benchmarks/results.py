@@ -27,7 +27,7 @@ import sys
 import time
 import warnings
 import zipfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -140,23 +140,44 @@ class RunDir:
             self.read_manifest()  # a directory that is not a run is never resumed
         self.path.mkdir(parents=True, exist_ok=True)
 
-    def open(self, config: dict[str, Any], argv: list[str] | None = None) -> bool:
+    def open(
+        self,
+        config: dict[str, Any],
+        argv: list[str] | None = None,
+        extend: Callable[[dict[str, Any], dict[str, Any]], dict[str, Any] | None] | None = None,
+    ) -> bool:
         """Create the run (manifest) or check that it holds ``config``; True if it existed.
+
+        Args:
+            config: The run's configuration (plain JSON data).
+            argv: Command line for the manifest (default ``sys.argv``).
+            extend: ``(old, new) -> merged`` configuration when ``new`` may extend the run
+                in the directory (more agents, scenarios or seeds), or ``None`` where they
+                conflict; the manifest then records the merged configuration and the
+                command lines of every extension.
 
         Raises:
             ValueError: ``path`` is a file; a non-empty directory without a manifest; a
-                run with another configuration (the message lists what differs).
+                run with a different configuration it cannot extend (the message lists
+                what differs).
         """
         self.prepare()
+        config = json.loads(json.dumps(config, default=repr))
         if self._entries():
-            old = self.read_manifest()
-            differ = _diff(old["config"], json.loads(json.dumps(config, default=repr)))
-            if differ:
+            manifest = self.read_manifest()
+            old = manifest["config"]
+            merged = old if old == config else extend(old, config) if extend else None
+            if merged is None:
                 raise ValueError(
                     f"{self.path} holds a run with a different configuration; choose another "
-                    "--out directory (to run more agents or seeds, use a new directory). "
-                    "Differences: " + "; ".join(differ[:6])
+                    "--out directory. Differences: " + "; ".join(_diff(old, config)[:6])
                 )
+            if merged != old:
+                manifest["config"] = merged
+                manifest.setdefault("extended_by", []).append(
+                    list(sys.argv if argv is None else argv)
+                )
+                self._write_manifest(manifest)
             return True
         self.path.mkdir(parents=True, exist_ok=True)
         manifest = {"format": FORMAT, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -164,10 +185,13 @@ class RunDir:
                     "versions": versions(), "platform": platform.platform(),
                     "cpu_count": os.cpu_count(),
                     "argv": list(sys.argv if argv is None else argv), "config": config}  # fmt: skip
+        self._write_manifest(manifest)
+        return False
+
+    def _write_manifest(self, manifest: dict[str, Any]) -> None:
         tmp = self.manifest_path.with_suffix(".tmp")
         tmp.write_text(json.dumps(manifest, indent=2, sort_keys=True, default=repr))
         os.replace(tmp, self.manifest_path)
-        return False
 
     def order(self) -> tuple[list[str], list[str]]:
         """Agent and scenario names in manifest order (empty if there is no manifest)."""

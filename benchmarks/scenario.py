@@ -44,6 +44,8 @@ class Scenario:
         steps: Episode length in control steps.
         suite: Suite (``v1``, ``v2``: the frozen suites of :mod:`benchmarks.suites`; a
             user's scenarios belong to ``user``).
+        source: Where the definition came from, if not from code (a scenario file and its
+            SHA-256, :mod:`benchmarks.scenario_files`).
     """
 
     name: str
@@ -54,6 +56,7 @@ class Scenario:
     seed_policy: Literal["episode", "trajectory"] = "episode"
     steps: int = 1500
     suite: str = "user"
+    source: str = ""
 
     def __post_init__(self) -> None:
         if not self.name or any(c.isspace() or c == "/" for c in self.name):
@@ -106,4 +109,5 @@ def _plain(obj: Any) -> Any:
         return [_plain(v) for v in obj]
     if obj is None or isinstance(obj, (bool, int, float, str)):
         return obj
-    return repr(obj)
+    cls = type(obj)  # e.g. a user's trajectory object: its class path and its value
+    return f"{cls.__module__}.{cls.__qualname__}: {obj!r}"

@@ -35,6 +35,10 @@ def register(scenario: Scenario, *, replace: bool = False) -> Scenario:
             f"scenario {scenario.name!r} names the frozen suite {scenario.suite!r}; "
             "frozen suites never change: use suite='user' (the default) or your own name"
         )
+    old = _REGISTRY.get(scenario.name)
+    if old is not None and old.suite in SUITES and not _LOADING:
+        raise ValueError(f"scenario {scenario.name!r} belongs to the frozen suite {old.suite!r}; "
+                         "choose another name")  # fmt: skip
     if scenario.name in _REGISTRY and not replace:
         raise ValueError(f"scenario {scenario.name!r} exists; pass replace=True to redefine it")
     _REGISTRY[scenario.name] = scenario

@@ -42,20 +42,28 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True, name="annav-parent-watch").start()
 
 
+START_METHODS = ("fork", "spawn", "forkserver")
+
+
 def execute(
-    jobs: list[Job], run_dir: Path, workers: int, code: str
+    jobs: list[Job], run_dir: Path, workers: int, code: str, start_method: str | None = None
 ) -> Iterator[list[EpisodeRecord]]:
     """Yield the records of each job as it completes (at most ``workers`` processes).
 
     One worker, or a single job, runs in this process. ``code`` is the driver's code
-    version, written into every record.
+    version, written into every record. ``start_method`` (default ``fork`` where the
+    platform has it): with ``spawn`` the workers import everything anew, so agents given by
+    import path or entry point work, and so do agents a script registers at import time.
     """
     if workers <= 1 or len(jobs) <= 1:
         for job in jobs:
             yield run_job(job, run_dir, code)
         return
     methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    method = start_method or ("fork" if "fork" in methods else "spawn")
+    if method not in methods:
+        raise ValueError(f"start method {method!r} is not available here; valid: {methods}")
+    ctx = multiprocessing.get_context(method)
     with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
                              initializer=_die_with_parent,
                              initargs=(os.getpid(),)) as pool:  # fmt: skip

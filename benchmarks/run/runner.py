@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from benchmarks.registry import get_spec
 from benchmarks.results import RunDir, code_version
 from benchmarks.run.local import execute
 from benchmarks.run.plan import Job, Task, cell_definition, check_grid, plan
@@ -31,14 +32,34 @@ from benchmarks.scenarios import Scenario
 def run_config(
     agents: Sequence[str], scenarios: Sequence[Scenario], seeds: Sequence[int], steps: int | None
 ) -> dict[str, Any]:
-    """The configuration a manifest records (and a resume must match)."""
+    """The configuration a manifest records (and a resume must match or extend)."""
     return {
         "agents": list(agents),
         "scenarios": [s.name for s in scenarios],
         "seeds": [int(s) for s in seeds],
         "steps_override": steps,
         "scenario_definitions": {s.name: s.describe() for s in scenarios},
+        "agent_definitions": {a: get_spec(a).identity() for a in agents},
     }
+
+
+def extend_config(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any] | None:
+    """The union of two run configurations, or ``None`` where they conflict.
+
+    A run may take more agents, scenarios or seeds; it may not change the episode length
+    override, the definition of a scenario it has, or what an agent name stands for.
+    """
+    if old.get("steps_override") != new.get("steps_override"):
+        return None
+    merged: dict[str, Any] = {"steps_override": old.get("steps_override")}
+    for key in ("scenario_definitions", "agent_definitions"):
+        a, b = old.get(key, {}), new.get(key, {})
+        if any(a[k] != b[k] for k in set(a) & set(b)):
+            return None
+        merged[key] = {**a, **b}
+    for key in ("agents", "scenarios", "seeds"):
+        merged[key] = list(dict.fromkeys([*old.get(key, []), *new.get(key, [])]))
+    return merged
 
 
 def run_benchmark(
@@ -51,6 +72,7 @@ def run_benchmark(
     progress: bool = True,
     vectorized: bool = False,
     argv: list[str] | None = None,
+    start_method: str | None = None,
 ) -> int:
     """Run every (agent, scenario, seed) not yet in ``run_dir``; return how many ran.
 
@@ -67,6 +89,8 @@ def run_benchmark(
             env; same records. Workers then take whole groups, and a kill loses the groups
             in flight.
         argv: Command line for the manifest (default ``sys.argv``).
+        start_method: Worker start method (``fork``, ``spawn``, ``forkserver``; default
+            ``fork`` where available).
 
     Raises:
         ValueError: Unknown agents, an empty or too large grid, ``workers < 1``, a
@@ -83,7 +107,7 @@ def run_benchmark(
     run = RunDir(run_dir)
     run.prepare()
     with run.locked():
-        existed = run.open(run_config(agents, scenarios, seeds, steps), argv)
+        existed = run.open(run_config(agents, scenarios, seeds, steps), argv, extend_config)
         done = run.repair() if existed else {}
         run.check_records(done, cells)
         tasks = [Task(a, s, k, steps or s.steps) for s in scenarios for a in agents
@@ -99,7 +123,8 @@ def run_benchmark(
         ran = 0
         try:
             n_workers = max(1, workers or os.cpu_count() or 1)
-            for records in execute(jobs, run.path, n_workers, code_version()):
+            code = code_version()
+            for records in execute(jobs, run.path, n_workers, code, start_method):
                 for record in records:
                     run.append(record)
                     ran += 1
