@@ -87,20 +87,30 @@ class ReferenceWindow:
         dt: Control period [s].
         span: Rows read beyond the current one (preview stride times preview points).
         chunk: Rows per sampled chunk; the window holds ``chunk + span + 1`` rows.
+        base: (N,) float64 array to keep ``base`` in (e.g. a column of the kernel's
+            per-robot constants, so the kernel needs no extra argument); default: its own.
     """
 
-    def __init__(self, step: np.ndarray, dt: float, span: int, chunk: int = CHUNK_ROWS) -> None:
+    def __init__(
+        self,
+        step: np.ndarray,
+        dt: float,
+        span: int,
+        chunk: int = CHUNK_ROWS,
+        base: np.ndarray | None = None,
+    ) -> None:
         n = step.shape[0]
         self.step, self.dt, self.span, self.chunk = step, dt, span, chunk
         self.references: list[ReferenceTable | None] = [None] * n
         self.table = np.zeros((n, chunk + span + 1, N_COLUMNS))
-        self.base = np.zeros(n, dtype=np.int64)
+        self.base = np.zeros(n) if base is None else base  # whole steps, exact in float64
+        self.base[:] = 0.0
         self.max_row = 0  # max(step - base), tracked without a reduction per step
 
     @property
     def row(self) -> np.ndarray:
         """(N,) each robot's current row in :attr:`table`."""
-        return self.step - self.base
+        return (self.step - self.base).astype(np.int64)
 
     def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
         """Robot ``i`` follows ``trajectory`` from step 0 (robots on one object share it).
@@ -136,4 +146,4 @@ class ReferenceWindow:
 
     def current(self, i: int) -> np.ndarray:
         """Robot ``i``'s reference row at its current step (a view)."""
-        return self.table[i, self.step[i] - self.base[i]]
+        return self.table[i, int(self.step[i] - self.base[i])]

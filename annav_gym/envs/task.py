@@ -158,8 +158,10 @@ CONST_FIELDS = (
     "lost_distance_m",
     "preview_stride",
     "preview_points",
+    "window_base_step",
 )
 C = {name: k for k, name in enumerate(CONST_FIELDS)}
+_WINDOW_BASE = C["window_base_step"]  # written by ReferenceWindow (a whole step, as float)
 
 
 @numba.njit(cache=True)
@@ -171,7 +173,6 @@ def observe(
     u_prev: np.ndarray,
     table: np.ndarray,
     step: np.ndarray,
-    base: np.ndarray,
     const: np.ndarray,
     bound: np.ndarray,
     obs: np.ndarray,
@@ -186,9 +187,9 @@ def observe(
         u_now: (N, 2) command applied this step [V].
         u_prev: (N, 2) command applied the step before [V].
         table: (N, T, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants.
-        step: (N,) control step of each robot.
-        base: (N,) step of each robot's table row 0 (rows ``step - base`` to
-            ``step - base + span`` are read).
+        step: (N,) control step of each robot. With ``base`` its constant
+            ``window_base_step`` (the step of its table row 0), rows ``step - base`` to
+            ``step - base + span`` are read.
         const: (N, len(CONST_FIELDS)) per-robot constants.
         bound: (D,) symmetric observation bounds.
         obs: (N, D) float32 output.
@@ -196,7 +197,7 @@ def observe(
     """
     for i in range(kin.shape[0]):
         k = const[i]
-        now = step[i] - base[i]
+        now = step[i] - int(k[_WINDOW_BASE])
         ref = table[i, now]
         x, y, th = kin[i, 0], kin[i, 1], kin[i, 2]
         c, s = math.cos(th), math.sin(th)
@@ -286,10 +287,11 @@ class TrackingTask:
         w = config.reward
         row = [nominal_radius_m, nominal_track_m, v_max, nominal_radius_m, nominal_track_m,
                w.position, w.heading, w.effort, w.smoothness, w.position_scale_m,
-               config.lost_distance_m, self.stride, config.preview_points]  # fmt: skip
+               config.lost_distance_m, self.stride, config.preview_points, 0.0]  # fmt: skip
         self.const = np.tile(np.array(row), (n, 1))
         self.step_index = np.zeros(n, dtype=np.int64)
-        self.window = ReferenceWindow(self.step_index, control_dt, self.span)
+        self.window = ReferenceWindow(self.step_index, control_dt, self.span,
+                                      base=self.const[:, C["window_base_step"]])  # fmt: skip
         self.out = np.zeros((n, N_OUT))
 
     @property
@@ -348,8 +350,8 @@ class TrackingTask:
         if window.max_row + self.span >= window.table.shape[1]:
             window.rebase()
         obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
-        observe(kin, wheel, noise, u_now, u_prev, window.table, self.step_index, window.base,
-                self.const, self.bound, obs, self.out)  # fmt: skip
+        observe(kin, wheel, noise, u_now, u_prev, window.table, self.step_index, self.const,
+                self.bound, obs, self.out)  # fmt: skip
         return obs
 
     @property
