@@ -59,12 +59,12 @@ class ReferenceTable:
 
     def fill(self, out: np.ndarray, start: int) -> None:
         """Write rows ``start .. start + len(out) - 1`` into ``out`` (shape (L, 7))."""
-        k, stop = start, start + out.shape[0]
-        while k < stop:
-            c, offset = divmod(k, self.chunk)
-            take = min(self.chunk - offset, stop - k)
-            out[k - start : k - start + take] = self._get(c)[offset : offset + take]
-            k += take
+        c, offset = divmod(start, self.chunk)
+        done, n = 0, out.shape[0]
+        while done < n:
+            take = min(self.chunk - offset, n - done)
+            out[done : done + take] = self._get(c)[offset : offset + take]
+            done, c, offset = done + take, c + 1, 0
 
     def rows(self, start: int, stop: int) -> np.ndarray:
         """Rows ``start .. stop - 1`` as a new (stop - start, 7) array."""
@@ -105,7 +105,7 @@ class ReferenceWindow:
         self.table = np.zeros((n, chunk + span + 1, N_COLUMNS))
         self.base = np.zeros(n) if base is None else base  # whole steps, exact in float64
         self.base[:] = 0.0
-        self.max_row = 0  # max(step - base), tracked without a reduction per step
+        self.max_row = 0  # >= max(step - base), tracked without a reduction per step
 
     @property
     def row(self) -> np.ndarray:
@@ -123,8 +123,7 @@ class ReferenceWindow:
             ref = ReferenceTable(trajectory, self.dt, self.chunk)
         ref.fill(self.table[i], 0)  # raises before anything changed if the trajectory is bad
         self.references[i] = ref
-        self.base[i] = self.step[i] = 0
-        self.max_row = int(self.row.max())
+        self.base[i] = self.step[i] = 0  # max_row stays an upper bound: good enough
 
     def advance(self) -> None:
         """Note that every robot's step moved on by one."""
