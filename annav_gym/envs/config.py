@@ -13,7 +13,7 @@ with the field names, which override the config's fields (:func:`resolve_config`
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,38 +28,24 @@ from annav_gym.physics import Wall, validate_substeps
 from annav_gym.trajectories import Trajectory, make_trajectory
 
 
-class FrozenMap(Mapping[str, Any]):
-    """A read-only, picklable copy of a ``str``-keyed mapping (hashable if its values are)."""
+def _read_only(self: Any, *args: Any, **kwargs: Any) -> Any:
+    raise TypeError(f"{type(self).__name__} is read-only")
 
-    __slots__ = ("_data",)
-    _data: dict[str, Any]
 
-    def __init__(self, data: Mapping[str, Any] | None = None) -> None:
-        object.__setattr__(self, "_data", dict(data or {}))
+class FrozenMap(dict[str, Any]):
+    """A read-only copy of a ``str``-keyed mapping (a ``dict`` to JSON and ``asdict``).
 
-    def __getitem__(self, key: str) -> Any:
-        return self._data[key]
+    Picklable, and hashable when its values are.
+    """
 
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._data)
+    __setitem__ = __delitem__ = __ior__ = _read_only
+    clear = pop = popitem = setdefault = update = _read_only
 
-    def __len__(self) -> int:
-        return len(self._data)
-
-    def __hash__(self) -> int:
-        return hash(tuple(sorted(self._data.items())))
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, Mapping) and dict(self._data) == dict(other)
-
-    def __repr__(self) -> str:
-        return repr(self._data)
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        raise AttributeError("FrozenMap is read-only")
+    def __hash__(self) -> int:  # type: ignore[override]
+        return hash(tuple(sorted(self.items())))
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (FrozenMap, (self._data,))
+        return (FrozenMap, (dict(self),))
 
 
 def _offset(value: Any, name: str, nonnegative: bool = False) -> tuple[float, float, float]:

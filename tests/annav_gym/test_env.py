@@ -1,5 +1,7 @@
 """The Gymnasium environments: API contracts, determinism, perturbations, robustness."""
 
+import dataclasses
+import json
 import math
 import pickle
 import warnings
@@ -364,6 +366,8 @@ def test_config_is_normalised_frozen_and_picklable():
         pickle.loads(pickle.dumps(cfg))
     )
     assert TrackingConfig(trajectory_kwargs=None, perturbations=None) == TrackingConfig()
+    plain = json.loads(json.dumps(dataclasses.asdict(cfg), default=repr))  # as manifests do
+    assert plain["trajectory_kwargs"] == {"radius": 1.5}
 
 
 def test_env_takes_a_config_and_kwargs_override_its_fields():
