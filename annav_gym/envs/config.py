@@ -123,8 +123,17 @@ class TrackingConfig:
                 f"got {kwargs!r}"
             )
         put("trajectory_kwargs", FrozenMap(kwargs))
-        self.make_trajectory()  # validates the name, the kwargs and the object
-        nominal = self.nominal  # validates robot
+        try:
+            self.make_trajectory()  # validates the name, the kwargs and the object
+        except ValueError as exc:
+            raise ValueError(
+                f"TrackingConfig.trajectory={self.trajectory!r} with "
+                f"trajectory_kwargs={dict(kwargs)!r}: {exc}"
+            ) from None
+        try:
+            nominal = self.nominal
+        except ValueError as exc:
+            raise ValueError(f"TrackingConfig.robot: {exc}") from None
         validate_perturbations(self.perturbations, nominal, "TrackingConfig.perturbations")
         put("initial_offset", _offset(self.initial_offset, "initial_offset"))
         put("initial_offset_jitter", _offset(self.initial_offset_jitter,
