@@ -188,8 +188,9 @@ class Perturbations:
             ("changes", self.changes, ParameterChange),
             ("pushes", self.pushes, Push),
         ):
-            if not all(isinstance(item, kind) for item in items):
+            if not isinstance(items, (tuple, list)) or not all(isinstance(i, kind) for i in items):
                 raise ValueError(
                     f"Perturbations.{name} must be a tuple of {kind.__name__}, got {items!r}"
                 )
         object.__setattr__(self, "changes", tuple(sorted(self.changes, key=lambda c: c.time_s)))
+        object.__setattr__(self, "pushes", tuple(self.pushes))

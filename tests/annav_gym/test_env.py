@@ -401,3 +401,11 @@ def test_trail_is_kept_only_when_rendering_and_bounded():
     for _ in range(TRAIL_POINTS + 10):
         _, _, _, _, info = drawn.step(np.array([4.0, 4.0]))
     assert len(drawn.trail) == TRAIL_POINTS and drawn.trail[-1] == tuple(info["pose"][:2])
+
+
+def test_perturbation_sequences_are_tuples():
+    pert = Perturbations(pushes=[Push(1.0)], changes=[ParameterChange(2.0, ParameterOffsets())])
+    assert isinstance(pert.pushes, tuple) and isinstance(pert.changes, tuple)
+    assert hash(pert) == hash(Perturbations(pushes=(Push(1.0),), changes=pert.changes))
+    with pytest.raises(ValueError, match="tuple of Push"):
+        Perturbations(pushes=Push(1.0))  # type: ignore[arg-type]
