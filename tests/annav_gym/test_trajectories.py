@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from annav_gym.trajectories import (
+    RANDOM_FAMILIES,
     REFERENCE_COLUMNS,
     TRAJECTORIES,
     Circle,
@@ -310,3 +311,23 @@ def test_random_valid_parameters_give_finite_references(
     assert np.all(np.isfinite(table))
     assert np.all(table[:, 3] > 0)
     assert np.all((table[:, 2] > -np.pi) & (table[:, 2] <= np.pi))
+
+
+@pytest.mark.parametrize("name", list(RANDOM_FAMILIES))
+def test_random_members_are_seeded_valid_and_at_the_given_speed(name: str) -> None:
+    family = RANDOM_FAMILIES[name]
+    members = [family.random(np.random.default_rng(s), 0.35, 0.7) for s in range(20)]
+    assert all(type(m) is family for m in members)
+    assert all(m.speed == 0.35 and m.heading == 0.7 for m in members)  # type: ignore[attr-defined]
+    again = family.random(np.random.default_rng(3), 0.35, 0.7)
+    assert again == members[3]
+    for m in members:
+        ref = m.sample(np.linspace(0.0, 20.0, 50))
+        assert np.all(np.isfinite(as_array(ref))) and np.all(ref.v > 0)
+    if name != "line":  # every other family draws a size
+        assert len(set(members)) > 1
+
+
+def test_the_base_curve_has_no_random_members() -> None:
+    with pytest.raises(NotImplementedError):
+        ParametricCurve.random(np.random.default_rng(0), 0.4, 0.0)
