@@ -43,7 +43,8 @@ class ReferenceTable:
     def _get(self, c: int) -> np.ndarray:
         rows = self._chunks.get(c)
         if rows is not None:
-            self._chunks.move_to_end(c)
+            if c != next(reversed(self._chunks)):
+                self._chunks.move_to_end(c)
             return rows
         t = np.arange(c * self.chunk, (c + 1) * self.chunk) * self.dt
         rows = as_array(self.trajectory.sample(t))
@@ -60,7 +61,11 @@ class ReferenceTable:
     def fill(self, out: np.ndarray, start: int) -> None:
         """Write rows ``start .. start + len(out) - 1`` into ``out`` (shape (L, 7))."""
         c, offset = divmod(start, self.chunk)
-        done, n = 0, out.shape[0]
+        n = out.shape[0]
+        if offset == 0 and n == self.chunk:  # a reset's window: exactly one chunk
+            out[:] = self._get(c)
+            return
+        done = 0
         while done < n:
             take = min(self.chunk - offset, n - done)
             out[done : done + take] = self._get(c)[offset : offset + take]
@@ -86,7 +91,8 @@ class ReferenceWindow:
             updates it in place (then calls :meth:`advance`).
         dt: Control period [s].
         span: Rows read beyond the current one (preview stride times preview points).
-        chunk: Rows per sampled chunk; the window holds ``chunk + span + 1`` rows.
+        chunk: Rows per sampled chunk; the window holds ``max(chunk, 2 (span + 1))`` rows
+            (one chunk by default, so a reset copies one chunk).
         base: (N,) float64 array to keep ``base`` in (e.g. a column of the kernel's
             per-robot constants, so the kernel needs no extra argument); default: its own.
     """
@@ -102,7 +108,7 @@ class ReferenceWindow:
         n = step.shape[0]
         self.step, self.dt, self.span, self.chunk = step, dt, span, chunk
         self.references: list[ReferenceTable | None] = [None] * n
-        self.table = np.zeros((n, chunk + span + 1, N_COLUMNS))
+        self.table = np.zeros((n, max(chunk, 2 * (span + 1)), N_COLUMNS))
         self.base = np.zeros(n) if base is None else base  # whole steps, exact in float64
         self.base[:] = 0.0
         self.max_row = 0  # >= max(step - base), tracked without a reduction per step

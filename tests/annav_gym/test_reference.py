@@ -44,7 +44,7 @@ def test_window_rows_are_the_analytic_rows_bitwise():
         step += 1
         window.advance()
         steps_of += 1
-    assert window.table.shape == (3, 16 + span + 1, 7)  # never grew
+    assert window.table.shape == (3, max(16, 2 * (span + 1)), 7)  # never grew
     assert all(len(r._chunks) <= r.keep for r in window.references if r is not None)
     assert window.references[0] is window.references[1]  # one trajectory, one table
 
@@ -88,10 +88,10 @@ def _long_rollout(steps):
 def test_long_episode_observations_do_not_depend_on_the_window(monkeypatch):
     steps = 3000  # the default window re-bases about every 1000 steps
     env, obs, refs = _long_rollout(steps)
-    assert env.task.table.shape == (1, CHUNK_ROWS + env.task.span + 1, 7)  # bounded
+    assert env.task.table.shape == (1, CHUNK_ROWS, 7)  # bounded: one chunk
     np.testing.assert_array_equal(refs, analytic(env.config.make_trajectory(), steps + 1)[:, :3])
     small = functools.partial(ReferenceWindow, chunk=7)  # re-bases every few steps
     monkeypatch.setattr(task_module, "ReferenceWindow", small)
     tiny, obs_tiny, _ = _long_rollout(steps)
-    assert tiny.task.table.shape == (1, 7 + env.task.span + 1, 7)
+    assert tiny.task.table.shape == (1, 2 * (env.task.span + 1), 7)
     np.testing.assert_array_equal(obs, obs_tiny)
