@@ -39,6 +39,13 @@ from annav_gym.trajectories import Trajectory
 
 __all__ = ["MAX_DELAY_STEPS", "TrackingCore", "validate_actions"]
 INFO_VECTORS = tuple((k, v) for k, v in OUT_GROUPS.items() if k != "reward_terms")
+# the same columns as module constants, for the per-step single-robot info
+_E_P, _POSE, _REF_POSE = OUT_GROUPS["e_p"], OUT_GROUPS["pose"], OUT_GROUPS["reference_pose"]
+_ETA, _ETA_R, _SLIP = OUT_GROUPS["eta"], OUT_GROUPS["eta_r"], OUT_GROUPS["wheel_slip_mps"]
+_OMEGA, _CURRENT = OUT_GROUPS["wheel_speeds_radps"], OUT_GROUPS["motor_currents_a"]
+_VOLTS = OUT_GROUPS["applied_voltage_v"]
+_R_POSITION, _R_HEADING = REWARD_TERM_COLUMNS["position"], REWARD_TERM_COLUMNS["heading"]
+_R_EFFORT, _R_SMOOTHNESS = REWARD_TERM_COLUMNS["effort"], REWARD_TERM_COLUMNS["smoothness"]
 
 
 def validate_actions(actions: Any, n: int, v_max: float) -> tuple[np.ndarray, int, np.ndarray]:
@@ -159,9 +166,8 @@ class TrackingCore:
         self.u_applied = u
         volts = events.delayed_volts(u, self.task.step_index) if events.delayed else u
         self.world.step(volts, self.n_substeps)
-        task = self.task
-        task.step_index += 1
-        task.window.advance()
+        self.task.step_index += 1
+        self.task.window.max_row += 1  # (ReferenceWindow.advance, inlined)
 
     def observe(self, redraw: Sequence[int] | None = None) -> np.ndarray:
         """(N, D) float32 observations; fills the task's outputs (reward, errors, info).
@@ -184,21 +190,18 @@ class TrackingCore:
         """The ``info`` dict of robot ``i`` (fresh arrays, safe to keep; see ``layout.Out``)."""
         v = self.task.out[i].copy()
         diag = self.world.diag[i]
-        g = OUT_GROUPS
-        info: dict[str, Any] = {
+        return {
             "time_s": float(self.task.step_index[i] * self.control_dt),
-            "e_p": v[g["e_p"]], "pose": v[g["pose"]], "reference_pose": v[g["reference_pose"]],
-            "eta": v[g["eta"]], "eta_r": v[g["eta_r"]], "wheel_slip_mps": v[g["wheel_slip_mps"]],
-            "wheel_speeds_radps": v[g["wheel_speeds_radps"]],
-            "motor_currents_a": v[g["motor_currents_a"]],
-            "applied_voltage_v": v[g["applied_voltage_v"]],
-            "reward_terms": {name: v[c] for name, c in REWARD_TERM_COLUMNS.items()},
+            "e_p": v[_E_P], "pose": v[_POSE], "reference_pose": v[_REF_POSE], "eta": v[_ETA],
+            "eta_r": v[_ETA_R], "wheel_slip_mps": v[_SLIP], "wheel_speeds_radps": v[_OMEGA],
+            "motor_currents_a": v[_CURRENT], "applied_voltage_v": v[_VOLTS],
+            "reward_terms": {"position": v[_R_POSITION], "heading": v[_R_HEADING],
+                             "effort": v[_R_EFFORT], "smoothness": v[_R_SMOOTHNESS]},
             "electrical_energy_j": diag[DIAG_ENERGY_IN],
             "traction_saturated": bool(diag[DIAG_SATURATED] > 0),
             "clipped_actions": int(clipped), "clipped_actions_total": int(self.clipped_total[i]),
             "lost": bool(v[LOST] > 0), "collided": bool(self.world.collided[i]),
         }  # fmt: skip
-        return info
 
     def info_batch(self, clipped: np.ndarray) -> dict[str, Any]:
         """The vector-env ``info``: every entry as an (N, ...) array (a fresh copy)."""
