@@ -43,7 +43,8 @@ class ReferenceTable:
     def _get(self, c: int) -> np.ndarray:
         rows = self._chunks.get(c)
         if rows is not None:
-            self._chunks.move_to_end(c)
+            if c != next(reversed(self._chunks)):
+                self._chunks.move_to_end(c)
             return rows
         t = np.arange(c * self.chunk, (c + 1) * self.chunk) * self.dt
         rows = as_array(self.trajectory.sample(t))
@@ -59,12 +60,16 @@ class ReferenceTable:
 
     def fill(self, out: np.ndarray, start: int) -> None:
         """Write rows ``start .. start + len(out) - 1`` into ``out`` (shape (L, 7))."""
-        k, stop = start, start + out.shape[0]
-        while k < stop:
-            c, offset = divmod(k, self.chunk)
-            take = min(self.chunk - offset, stop - k)
-            out[k - start : k - start + take] = self._get(c)[offset : offset + take]
-            k += take
+        c, offset = divmod(start, self.chunk)
+        n = out.shape[0]
+        if offset == 0 and n == self.chunk:  # a reset's window: exactly one chunk
+            out[:] = self._get(c)
+            return
+        done = 0
+        while done < n:
+            take = min(self.chunk - offset, n - done)
+            out[done : done + take] = self._get(c)[offset : offset + take]
+            done, c, offset = done + take, c + 1, 0
 
     def rows(self, start: int, stop: int) -> np.ndarray:
         """Rows ``start .. stop - 1`` as a new (stop - start, 7) array."""
@@ -86,21 +91,32 @@ class ReferenceWindow:
             updates it in place (then calls :meth:`advance`).
         dt: Control period [s].
         span: Rows read beyond the current one (preview stride times preview points).
-        chunk: Rows per sampled chunk; the window holds ``chunk + span + 1`` rows.
+        chunk: Rows per sampled chunk; the window holds ``max(chunk, 2 (span + 1))`` rows
+            (one chunk by default, so a reset copies one chunk).
+        base: (N,) float64 array to keep ``base`` in (e.g. a column of the kernel's
+            per-robot constants, so the kernel needs no extra argument); default: its own.
     """
 
-    def __init__(self, step: np.ndarray, dt: float, span: int, chunk: int = CHUNK_ROWS) -> None:
+    def __init__(
+        self,
+        step: np.ndarray,
+        dt: float,
+        span: int,
+        chunk: int = CHUNK_ROWS,
+        base: np.ndarray | None = None,
+    ) -> None:
         n = step.shape[0]
         self.step, self.dt, self.span, self.chunk = step, dt, span, chunk
         self.references: list[ReferenceTable | None] = [None] * n
-        self.table = np.zeros((n, chunk + span + 1, N_COLUMNS))
-        self.base = np.zeros(n, dtype=np.int64)
-        self.max_row = 0  # max(step - base), tracked without a reduction per step
+        self.table = np.zeros((n, max(chunk, 2 * (span + 1)), N_COLUMNS))
+        self.base = np.zeros(n) if base is None else base  # whole steps, exact in float64
+        self.base[:] = 0.0
+        self.max_row = 0  # >= max(step - base), tracked without a reduction per step
 
     @property
     def row(self) -> np.ndarray:
         """(N,) each robot's current row in :attr:`table`."""
-        return self.step - self.base
+        return (self.step - self.base).astype(np.int64)
 
     def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
         """Robot ``i`` follows ``trajectory`` from step 0 (robots on one object share it).
@@ -113,8 +129,7 @@ class ReferenceWindow:
             ref = ReferenceTable(trajectory, self.dt, self.chunk)
         ref.fill(self.table[i], 0)  # raises before anything changed if the trajectory is bad
         self.references[i] = ref
-        self.base[i] = self.step[i] = 0
-        self.max_row = int(self.row.max())
+        self.base[i] = self.step[i] = 0  # max_row stays an upper bound: good enough
 
     def advance(self) -> None:
         """Note that every robot's step moved on by one."""
@@ -136,4 +151,4 @@ class ReferenceWindow:
 
     def current(self, i: int) -> np.ndarray:
         """Robot ``i``'s reference row at its current step (a view)."""
-        return self.table[i, self.step[i] - self.base[i]]
+        return self.table[i, int(self.step[i] - self.base[i])]

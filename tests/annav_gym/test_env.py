@@ -1,5 +1,7 @@
 """The Gymnasium environments: API contracts, determinism, perturbations, robustness."""
 
+import dataclasses
+import json
 import math
 import pickle
 import warnings
@@ -364,6 +366,8 @@ def test_config_is_normalised_frozen_and_picklable():
         pickle.loads(pickle.dumps(cfg))
     )
     assert TrackingConfig(trajectory_kwargs=None, perturbations=None) == TrackingConfig()
+    plain = json.loads(json.dumps(dataclasses.asdict(cfg), default=repr))  # as manifests do
+    assert plain["trajectory_kwargs"] == {"radius": 1.5}
 
 
 def test_env_takes_a_config_and_kwargs_override_its_fields():
@@ -397,3 +401,11 @@ def test_trail_is_kept_only_when_rendering_and_bounded():
     for _ in range(TRAIL_POINTS + 10):
         _, _, _, _, info = drawn.step(np.array([4.0, 4.0]))
     assert len(drawn.trail) == TRAIL_POINTS and drawn.trail[-1] == tuple(info["pose"][:2])
+
+
+def test_perturbation_sequences_are_tuples():
+    pert = Perturbations(pushes=[Push(1.0)], changes=[ParameterChange(2.0, ParameterOffsets())])
+    assert isinstance(pert.pushes, tuple) and isinstance(pert.changes, tuple)
+    assert hash(pert) == hash(Perturbations(pushes=(Push(1.0),), changes=pert.changes))
+    with pytest.raises(ValueError, match="tuple of Push"):
+        Perturbations(pushes=Push(1.0))  # type: ignore[arg-type]
