@@ -83,9 +83,8 @@ def _list(args: argparse.Namespace) -> int:
         print(f"  {spec.name:24s} {spec.description}{flag}")
     for name, path in entry_point_agents().items():
         print(f"  {name:24s} {path} (installed package; not run by default)")
-    print(
-        "\n  or any 'package.module:attr': a factory (context, scenario) -> Agent, or an agent class"
-    )
+    print("\n  or any 'package.module:attr': a factory (context, scenario) -> Agent,")
+    print("  or an agent class")
     return 0
 
 

@@ -92,10 +92,11 @@ def test_same_seeds_same_numbers_in_process(tmp_path, reference):
 
 
 def test_rerun_with_another_configuration_is_refused(tmp_path):
+    """More seeds extend a run (issue #13); another episode length conflicts with it."""
     chosen = scenarios.select(["nominal-line"])
     runner.run_benchmark(["pid"], chosen, [0], tmp_path, workers=1, steps=20, progress=False)
     with pytest.raises(ValueError, match="different configuration"):
-        runner.run_benchmark(["pid"], chosen, [0, 1], tmp_path, workers=1, steps=20, progress=False)
+        runner.run_benchmark(["pid"], chosen, [0, 1], tmp_path, workers=1, steps=21, progress=False)
 
 
 def test_unknown_names_list_the_valid_ones(tmp_path):
@@ -127,8 +128,11 @@ def test_scenario_registry():
     } <= names
     assert all(s.description for s in v1)
     assert scenarios.get("payload-jump").change_times_s == (15.0,)
-    with pytest.raises(ValueError, match="exists"):
+    with pytest.raises(ValueError, match="frozen suite 'v1'"):
         scenarios.register(Scenario("nominal-line", "dup"))
+    mine = scenarios.register(Scenario("test-registry-mine", "mine"), replace=True)
+    with pytest.raises(ValueError, match="exists"):
+        scenarios.register(Scenario(mine.name, "dup"))
     with pytest.raises(ValueError, match="name"):
         Scenario("has space", "x")
     random_spline = scenarios.get("nominal-random-spline")

@@ -66,8 +66,8 @@ def test_fresh_refuses_a_run_holding_foreign_files_and_deletes_a_clean_run(tmp_p
 def test_the_configuration_message_does_not_suggest_fresh(tmp_path):
     run(tmp_path, seeds=(0,))
     with pytest.raises(ValueError, match="different configuration") as exc:
-        run(tmp_path, seeds=(0, 1))
-    assert "--fresh" not in str(exc.value) and "config.seeds" in str(exc.value)
+        run(tmp_path, seeds=(0, 1), steps=21)
+    assert "--fresh" not in str(exc.value) and "config.steps_override" in str(exc.value)
 
 
 # ------------------------------------------------------------------ resume never mixes
