@@ -83,11 +83,46 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+SLURM_OPTIONS = ("slurm_partition", "slurm_time", "slurm_cpus_per_task",
+                 "slurm_array_parallelism", "slurm_folder")  # fmt: skip
+
+
+def _backend_options(args: argparse.Namespace, out: Path) -> dict[str, object]:
+    """The :func:`~benchmarks.run.backends.make_backend` options of ``--backend``.
+
+    Raises:
+        ValueError: An option of another backend (``--address`` without ``--backend ray``,
+            a ``--slurm-*`` option without ``--backend slurm``).
+    """
+    if args.address is not None and args.backend != "ray":
+        raise ValueError(f"--address is an option of --backend ray, not {args.backend}")
+    given = [o for o in SLURM_OPTIONS if getattr(args, o) is not None]
+    if given and args.backend != "slurm":
+        flags = ", ".join("--" + o.replace("_", "-") for o in given)
+        raise ValueError(f"{flags}: options of --backend slurm, not {args.backend}")
+    if args.backend == "local":
+        return {"workers": args.workers}
+    if args.backend == "ray":
+        return {"address": args.address, "num_cpus": args.workers}
+    if args.workers is not None:
+        raise ValueError("--workers is not an option of --backend slurm; use "
+                         "--slurm-cpus-per-task and --slurm-array-parallelism")  # fmt: skip
+    options: dict[str, object] = {
+        "folder": Path(args.slurm_folder or f"{out}.slurm"),
+        "partition": args.slurm_partition,
+        "time_min": args.slurm_time,
+        "cpus_per_task": args.slurm_cpus_per_task,
+        "array_parallelism": args.slurm_array_parallelism,
+    }
+    return {k: v for k, v in options.items() if v is not None}
+
+
 def _run(args: argparse.Namespace) -> int:
     from benchmarks import report, scenarios
     from benchmarks.registry import default_agents
     from benchmarks.results import RunDir
     from benchmarks.run import run_benchmark
+    from benchmarks.run.backends import make_backend
 
     agents = _names(args.agents, "--agents") or default_agents()
     names, tags = _names(args.scenarios, "--scenarios"), _names(args.tags, "--tags")
@@ -100,9 +135,11 @@ def _run(args: argparse.Namespace) -> int:
         else ([0] if args.quick else parse_seeds(DEFAULT_SEEDS))
     )
     out = _out_dir(args.out, "results/quick" if args.quick else DEFAULT_OUT)
+    options = _backend_options(args, out)
     if args.fresh:
         RunDir(out).remove()  # only a run directory, only what a run writes
     t0 = time.perf_counter()
+    backend = make_backend(args.backend, **options)
     try:
         ran = run_benchmark(
             agents,
@@ -114,6 +151,7 @@ def _run(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             vectorized=args.vectorized,
             argv=["annav-bench", *(args.argv or [])],
+            backend=backend,
         )
     except KeyboardInterrupt:
         print(
@@ -121,6 +159,8 @@ def _run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 130
+    finally:
+        backend.close()
     print(
         f"{ran} episodes run in {time.perf_counter() - t0:.1f} s; results in {out}", file=sys.stderr
     )
@@ -231,6 +271,38 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="run the seeds of each agent x scenario as the robots of one vector env "
         "(same results)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=["local", "ray", "slurm"],
+        default="local",
+        help="where the episodes run: processes of this machine, Ray tasks (extra "
+        "annav-gym[ray]) or SLURM job arrays via submitit (extra annav-gym[slurm]); same "
+        "results, and a run resumes on any backend",
+    )
+    p.add_argument(
+        "--address",
+        help="--backend ray: the cluster to join ('auto' on a node of a running cluster, "
+        "HOST:6379, ray://HOST:10001); default: start a local Ray instance with --workers CPUs",
+    )
+    p.add_argument("--slurm-partition", help="--backend slurm: partition (default: the cluster's)")
+    p.add_argument(
+        "--slurm-time", type=int, help="--backend slurm: time limit of one array task [min] (60)"
+    )
+    p.add_argument(
+        "--slurm-cpus-per-task",
+        type=int,
+        help="--backend slurm: CPUs of one array task, each running one episode at a time (1)",
+    )
+    p.add_argument(
+        "--slurm-array-parallelism",
+        type=int,
+        help="--backend slurm: array tasks running at once (64)",
+    )
+    p.add_argument(
+        "--slurm-folder",
+        help="--backend slurm: submitit's folder for the pickled jobs, results and logs, "
+        "shared with the nodes (default OUT.slurm, next to the run directory)",
     )
     p.set_defaults(func=_run)
 

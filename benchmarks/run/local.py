@@ -1,8 +1,10 @@
-"""The local backend: jobs in worker processes of this machine, results as they complete.
+"""The local backend: calls in worker processes of this machine, results as they complete.
 
 Workers die with their parent: each worker asks the kernel for SIGKILL when its parent
 dies (``prctl(PR_SET_PDEATHSIG)`` on Linux; elsewhere a watchdog thread exits when the
 parent is gone), so killing ``annav-bench`` (SIGKILL, SIGTERM, SIGINT) leaves no orphan.
+A worker that dies mid-call (killed, out of memory, ``os._exit``) breaks the pool: the
+calls in flight run again in a new pool, each at most ``max_retries`` more times.
 """
 
 from __future__ import annotations
@@ -12,13 +14,20 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from functools import partial
 from pathlib import Path
+from typing import TypeVar
 
 from benchmarks.results import EpisodeRecord
 from benchmarks.run.plan import Job
 from benchmarks.run.worker import run_job
+
+T = TypeVar("T")
+R = TypeVar("R")
 
 
 def _die_with_parent(parent: int) -> None:
@@ -42,34 +51,94 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True, name="annav-parent-watch").start()
 
 
+class LocalBackend:
+    """Processes of this machine (``annav-bench run --backend local``, the default).
+
+    Args:
+        workers: Processes (``None``: all cores; 1, or a single item, runs in this
+            process, where a dying call ends the run).
+        max_retries: How many more times a call in flight in a pool whose worker died
+            runs before the run fails.
+
+    Raises:
+        ValueError: ``workers < 1`` or ``max_retries < 0``.
+    """
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None, max_retries: int = 3) -> None:
+        if workers is not None and workers < 1:
+            raise ValueError(f"workers must be >= 1 (or None for all cores), got {workers!r}")
+        if max_retries < 0:
+            raise ValueError(f"max_retries must be >= 0, got {max_retries!r}")
+        self.workers = workers or os.cpu_count() or 1
+        self.max_retries = max_retries
+
+    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
+        """Yield ``(i, fn(items[i]))`` for every ``i``, once each, as the calls complete.
+
+        ``fn`` must be picklable (a module-level function or a ``functools.partial`` of
+        one). An exception raised by ``fn`` ends the run (it propagates).
+
+        Raises:
+            RuntimeError: A call's worker died more than ``max_retries`` times.
+        """
+        if self.workers <= 1 or len(items) <= 1:
+            for i, item in enumerate(items):
+                yield i, fn(item)
+            return
+        methods = multiprocessing.get_all_start_methods()
+        ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        todo, deaths = deque(range(len(items))), [0] * len(items)
+        while todo:
+            with ProcessPoolExecutor(max_workers=min(self.workers, len(todo)), mp_context=ctx,
+                                     initializer=_die_with_parent,
+                                     initargs=(os.getpid(),)) as pool:  # fmt: skip
+                pending: dict[Future[R], int] = {}
+                lost: list[int] = []
+                try:
+                    while (todo or pending) and not lost:
+                        while todo and len(pending) < 2 * self.workers:  # busy, bounded
+                            i = todo.popleft()
+                            pending[pool.submit(fn, items[i])] = i
+                        finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                        for future in finished:
+                            i = pending.pop(future)
+                            try:
+                                result = future.result()
+                            except BrokenProcessPool:
+                                lost.append(i)
+                                continue
+                            yield i, result
+                except BaseException:
+                    for future in pending:
+                        future.cancel()
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise
+                lost += pending.values()  # queued in the broken pool: never ran, or died
+            for i in sorted(lost, reverse=True):
+                deaths[i] += 1
+                if deaths[i] > self.max_retries:
+                    raise RuntimeError(
+                        f"item {i} ({items[i]!r:.80}) was in flight when a worker died "
+                        f"{deaths[i]} times; giving up (max_retries={self.max_retries})"
+                    )
+                todo.appendleft(i)
+
+    def close(self) -> None:
+        """Nothing to release (each :meth:`map_unordered` owns its pool)."""
+
+
 def execute(
     jobs: list[Job], run_dir: Path, workers: int, code: str
 ) -> Iterator[list[EpisodeRecord]]:
     """Yield the records of each job as it completes (at most ``workers`` processes).
 
-    One worker, or a single job, runs in this process. ``code`` is the driver's code
-    version, written into every record.
+    The workers write the jobs' series files into ``run_dir`` (this machine's file
+    system). One worker, or a single job, runs in this process. ``code`` is the driver's
+    code version, written into every record.
     """
-    if workers <= 1 or len(jobs) <= 1:
-        for job in jobs:
-            yield run_job(job, run_dir, code)
-        return
-    methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
-                             initializer=_die_with_parent,
-                             initargs=(os.getpid(),)) as pool:  # fmt: skip
-        pending: set[Future[list[EpisodeRecord]]] = set()
-        queue = list(reversed(jobs))
-        try:
-            while queue or pending:
-                while queue and len(pending) < 2 * workers:  # keep the pool busy, bounded
-                    pending.add(pool.submit(run_job, queue.pop(), run_dir, code))
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    yield future.result()
-        except BaseException:
-            for future in pending:
-                future.cancel()
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+    for _, records in LocalBackend(workers).map_unordered(
+        partial(run_job, run_dir=run_dir, code=code), jobs
+    ):
+        yield records

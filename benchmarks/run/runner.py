@@ -4,9 +4,11 @@ The driver (this module) owns the run directory (:class:`~benchmarks.results.Run
 takes the directory's lock, creates or checks the manifest, repairs what a kill left
 (a torn last line, a missing or truncated series file: those episodes run again), refuses
 to resume onto records made by other code or another cell definition, plans the missing
-episodes and appends each record as its job completes. Workers
-(:mod:`benchmarks.run.worker`) only write their episodes' series files. A killed run loses
-at most the jobs in flight; rerunning the same command finishes it.
+episodes, hands the jobs to a backend (:mod:`benchmarks.run.backends`: local processes,
+Ray, SLURM), and writes each job's series files and appends its records as it completes.
+Workers (:mod:`benchmarks.run.worker`) write nothing: they return records and series.
+A killed run loses at most the jobs in flight; rerunning the same command, with any
+backend, finishes it.
 
 With ``vectorized=True`` (``annav-bench run --vectorized``) the missing seeds of each
 (agent, scenario) run together as the robots of one vector env, with the same records and
@@ -23,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.results import RunDir, code_version
-from benchmarks.run.local import execute
+from benchmarks.run.backends import Backend, execute_jobs
+from benchmarks.run.local import LocalBackend
 from benchmarks.run.plan import Job, Task, cell_definition, check_grid, plan
 from benchmarks.scenarios import Scenario
 
@@ -51,6 +54,7 @@ def run_benchmark(
     progress: bool = True,
     vectorized: bool = False,
     argv: list[str] | None = None,
+    backend: Backend | None = None,
 ) -> int:
     """Run every (agent, scenario, seed) not yet in ``run_dir``; return how many ran.
 
@@ -67,6 +71,10 @@ def run_benchmark(
             env; same records. Workers then take whole groups, and a kill loses the groups
             in flight.
         argv: Command line for the manifest (default ``sys.argv``).
+        backend: Where the jobs run (:func:`benchmarks.run.backends.make_backend`);
+            default: ``workers`` local processes. Not part of the configuration: a run
+            started on one backend resumes on another, with the same records. The
+            caller closes it.
 
     Raises:
         ValueError: Unknown agents, an empty or too large grid, ``workers < 1``, a
@@ -97,9 +105,9 @@ def run_benchmark(
         bar = tqdm(total=total, initial=total - len(tasks), unit="ep", disable=not progress,
                    file=sys.stderr, desc="episodes")  # fmt: skip
         ran = 0
+        where = backend or LocalBackend(max(1, workers or os.cpu_count() or 1))
         try:
-            n_workers = max(1, workers or os.cpu_count() or 1)
-            for records in execute(jobs, run.path, n_workers, code_version()):
+            for records in execute_jobs(where, jobs, run.path, code_version()):
                 for record in records:
                     run.append(record)
                     ran += 1

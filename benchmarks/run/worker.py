@@ -1,8 +1,10 @@
-"""What a worker does with a job: build the env and the agent, roll out, write the series.
+"""What a worker does with a job: build the env and the agent, roll out, record.
 
-The same function runs in this process (``--workers 1``) and in worker processes; it only
-reads its arguments and writes the job's series files, and returns the records for the
-driver to append (the driver alone writes ``episodes.jsonl``).
+The same functions run in this process (``--workers 1``), in local worker processes and
+on cluster workers (Ray tasks, SLURM jobs). :func:`compute_job` only reads its arguments
+and returns each episode's record and series arrays, for the driver to write (it needs no
+file system shared with the driver); :func:`run_job` writes the series files into a run
+directory itself and returns the records.
 """
 
 from __future__ import annotations
@@ -10,11 +12,19 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
 from agents.base import AgentContext
 from benchmarks.episode import BatchDriver, EpisodeResult, rollout, rollout_batch
 from benchmarks.registry import get_spec
 from benchmarks.results import EpisodeRecord, RunDir, code_version
 from benchmarks.run.plan import Group, Job, Task, cell_definition
+
+Series = dict[str, np.ndarray]
+"""The arrays of one series file, as :meth:`~benchmarks.results.RunDir.write_series` stores them."""
+
+EpisodeOutput = tuple[EpisodeRecord, Series]
+"""One finished episode: its record and its series (float32, as written)."""
 
 
 def _record(
@@ -25,12 +35,11 @@ def _record(
                          code or code_version())  # fmt: skip
 
 
-def run_task(task: Task, run_dir: Path | None = None, code: str | None = None) -> EpisodeRecord:
-    """Run one episode; write its series (if ``run_dir``); return its record.
+def _series(result: EpisodeResult) -> Series:
+    return {k: np.asarray(v, dtype=np.float32) for k, v in result.series().items()}
 
-    ``code`` is the driver's :func:`~benchmarks.provenance.code_version` (default: this
-    process's), so all records of a run name the code the driver checked.
-    """
+
+def _task_output(task: Task, code: str | None) -> EpisodeOutput:
     t0 = time.perf_counter()
     spec = get_spec(task.agent)
     env = task.scenario.make_env(task.seed, max_episode_steps=task.steps)
@@ -38,21 +47,12 @@ def run_task(task: Task, run_dir: Path | None = None, code: str | None = None) -
     result = rollout(agent, env, task.seed, task.steps, traced=spec.traced,
                      change_times_s=task.scenario.change_times_s)  # fmt: skip
     env.close()
-    if run_dir is not None:
-        RunDir(run_dir).write_series(task.key, result.series())
     cell = cell_definition(task.agent, task.scenario, task.steps)
-    return _record(task.key, result, time.perf_counter() - t0, cell, code)
+    series = _series(result)
+    return _record(task.key, result, time.perf_counter() - t0, cell, code), series
 
 
-def run_group(
-    group: Group, run_dir: Path | None = None, code: str | None = None
-) -> list[EpisodeRecord]:
-    """Run a group's episodes as the robots of one vector env; write their series.
-
-    Returns:
-        One record per seed, in seed order, equal to :func:`run_task`'s (but for
-        ``wall_time_s``: the group's wall time divided by its number of robots).
-    """
+def _group_outputs(group: Group, code: str | None) -> list[EpisodeOutput]:
     from annav_gym.vector import TrackingVectorEnv
 
     t0 = time.perf_counter()
@@ -67,16 +67,52 @@ def run_group(
     venv.close()
     wall = (time.perf_counter() - t0) / n
     cell = cell_definition(group.agent, scenario, group.steps)
-    records = []
-    for key, result in zip(group.keys, results, strict=True):
-        if run_dir is not None:
-            RunDir(run_dir).write_series(key, result.series())
-        records.append(_record(key, result, wall, cell, code))
-    return records
+    return [(_record(key, result, wall, cell, code), _series(result))
+            for key, result in zip(group.keys, results, strict=True)]  # fmt: skip
+
+
+def compute_job(job: Job, code: str | None = None) -> list[EpisodeOutput]:
+    """Run one job (an episode or a group of them); return each episode's record and series.
+
+    Writes nothing: the driver writes the series and appends the records, so this runs on
+    machines that do not share the driver's file system. ``code`` is the driver's
+    :func:`~benchmarks.provenance.code_version` (default: this process's).
+    """
+    if isinstance(job, Task):
+        return [_task_output(job, code)]
+    return _group_outputs(job, code)
+
+
+def run_task(task: Task, run_dir: Path | None = None, code: str | None = None) -> EpisodeRecord:
+    """Run one episode; write its series (if ``run_dir``); return its record.
+
+    ``code`` is the driver's :func:`~benchmarks.provenance.code_version` (default: this
+    process's), so all records of a run name the code the driver checked.
+    """
+    record, series = _task_output(task, code)
+    if run_dir is not None:
+        RunDir(run_dir).write_series(task.key, series)
+    return record
+
+
+def run_group(
+    group: Group, run_dir: Path | None = None, code: str | None = None
+) -> list[EpisodeRecord]:
+    """Run a group's episodes as the robots of one vector env; write their series.
+
+    Returns:
+        One record per seed, in seed order, equal to :func:`run_task`'s (but for
+        ``wall_time_s``: the group's wall time divided by its number of robots).
+    """
+    outputs = _group_outputs(group, code)
+    if run_dir is not None:
+        for record, series in outputs:
+            RunDir(run_dir).write_series(record.key, series)
+    return [record for record, _ in outputs]
 
 
 def run_job(job: Job, run_dir: Path | None = None, code: str | None = None) -> list[EpisodeRecord]:
-    """Run one job (an episode or a group of them); return its records."""
+    """Run one job (an episode or a group of them); write its series; return its records."""
     if isinstance(job, Task):
         return [run_task(job, run_dir, code)]
     return run_group(job, run_dir, code)
