@@ -96,11 +96,19 @@ class LocalBackend:
                                      initargs=(os.getpid(),)) as pool:  # fmt: skip
                 pending: dict[Future[R], int] = {}
                 lost: list[int] = []
+                broken = False
                 try:
-                    while (todo or pending) and not lost:
+                    while (todo or pending) and not broken:
                         while todo and len(pending) < 2 * self.workers:  # busy, bounded
                             i = todo.popleft()
-                            pending[pool.submit(fn, items[i])] = i
+                            try:
+                                pending[pool.submit(fn, items[i])] = i
+                            except BrokenProcessPool:  # it broke since the last wait
+                                todo.appendleft(i)
+                                broken = True
+                                break
+                        if broken and not pending:  # a worker died between calls
+                            break
                         finished, _ = wait(pending, return_when=FIRST_COMPLETED)
                         for future in finished:
                             i = pending.pop(future)
@@ -108,6 +116,7 @@ class LocalBackend:
                                 result = future.result()
                             except BrokenProcessPool:
                                 lost.append(i)
+                                broken = True
                                 continue
                             yield i, result
                 except BaseException:

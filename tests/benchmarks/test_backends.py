@@ -1,0 +1,109 @@
+"""Backends: the interface's contract, the local backend's retries, the registry, the CLI."""
+
+import sys
+from functools import partial
+
+import pytest
+
+from benchmarks import cli
+from benchmarks.run import runner
+from benchmarks.run.backends import BACKENDS, execute_jobs, make_backend
+from benchmarks.run.local import LocalBackend
+from benchmarks.run.plan import Task
+from tests.benchmarks.backend_helpers import (
+    DyingBackend,
+    always_die,
+    assert_same_run,
+    die_first_time,
+    fail,
+    grid,
+    square,
+)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The small grid, in this process (one worker)."""
+    out = tmp_path_factory.mktemp("reference")
+    runner.run_benchmark(run_dir=out, workers=1, **grid())
+    return out
+
+
+def test_local_backend_yields_every_index_once():
+    items = list(range(11))
+    got = list(LocalBackend(workers=2).map_unordered(square, items))
+    assert sorted(i for i, _ in got) == items
+    assert all(r == items[i] ** 2 for i, r in got)
+
+
+def test_local_backend_reruns_the_calls_of_a_dead_worker(tmp_path):
+    marker = tmp_path / "died"
+    items = list(range(9))
+    got = dict(LocalBackend(workers=2).map_unordered(partial(die_first_time, square, marker),
+                                                      items))  # fmt: skip
+    assert marker.exists()  # a worker did die mid-call
+    assert got == {i: i * i for i in items}  # none lost, none twice (a dict of 9 from 9 pairs)
+
+
+def test_local_backend_gives_up_on_a_call_that_always_kills_its_worker():
+    with pytest.raises(RuntimeError, match="max_retries=1"):
+        list(LocalBackend(workers=2, max_retries=1).map_unordered(always_die, [1, 2]))
+
+
+def test_an_exception_of_the_function_ends_the_run():
+    with pytest.raises(ValueError, match="bad item"):
+        list(LocalBackend(workers=2).map_unordered(fail, [1, 2, 3]))
+
+
+def test_a_run_whose_worker_dies_has_every_record_once(tmp_path, reference):
+    backend = DyingBackend(LocalBackend(workers=2), tmp_path / "died")
+    out = tmp_path / "run"
+    ran = runner.run_benchmark(run_dir=out, backend=backend, **grid())
+    assert (tmp_path / "died").exists()
+    assert ran == len(grid()["agents"]) * len(grid()["scenarios"]) * len(grid()["seeds"])
+    assert_same_run(out, reference)
+
+
+def test_execute_jobs_writes_the_series_before_yielding_the_records(tmp_path):
+    from benchmarks import scenarios
+    from benchmarks.results import RunDir
+
+    task = Task("pid", scenarios.get("nominal-line"), 3, 20)
+    (records,) = list(execute_jobs(LocalBackend(1), [task], tmp_path, "code-x"))
+    assert [r.key for r in records] == [task.key] and records[0].code == "code-x"
+    assert RunDir(tmp_path).series_path(*task.key).exists()
+
+
+def test_unknown_backend_and_options_are_value_errors():
+    with pytest.raises(ValueError, match="valid: local, ray, slurm"):
+        make_backend("dask")
+    with pytest.raises(ValueError, match="backend 'local'.*address"):
+        make_backend("local", address="auto")
+    with pytest.raises(ValueError, match="workers must be >= 1"):
+        make_backend("local", workers=0)
+    assert set(BACKENDS) == {"local", "ray", "slurm"}
+
+
+@pytest.mark.parametrize(("backend", "module"), [("ray", "ray"), ("slurm", "submitit")])
+def test_a_backend_without_its_extra_names_the_pip_extra(monkeypatch, tmp_path, backend, module):
+    monkeypatch.setitem(sys.modules, module, None)  # import fails as if not installed
+    options = {"folder": tmp_path, "cluster": "debug"} if backend == "slurm" else {}
+    with pytest.raises(ValueError, match=rf"pip install 'annav-gym\[{backend}\]'"):
+        make_backend(backend, **options)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--address", "auto"], "--address is an option of --backend ray, not local"),
+        (["--slurm-partition", "cpu"], "--slurm-partition: options of --backend slurm"),
+        (["--backend", "ray", "--slurm-time", "5"], "--slurm-time: options of --backend slurm"),
+        (["--backend", "slurm", "--workers", "2"], "--workers is not an option of --backend"),
+    ],
+)
+def test_cli_refuses_options_of_another_backend(tmp_path, capsys, extra, message):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", "--quick", "--out", str(tmp_path / "r"), *extra])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()  # refused before anything is written
