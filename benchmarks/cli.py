@@ -87,8 +87,12 @@ SLURM_OPTIONS = ("slurm_partition", "slurm_time", "slurm_cpus_per_task",
                  "slurm_array_parallelism", "slurm_folder")  # fmt: skip
 
 
-def _backend_options(args: argparse.Namespace, out: Path) -> dict[str, object]:
+def backend_options(args: argparse.Namespace, out: Path) -> dict[str, object]:
     """The :func:`~benchmarks.run.backends.make_backend` options of ``--backend``.
+
+    For every sub-command that runs jobs (:func:`add_backend_arguments` adds the options;
+    ``--workers`` sizes the local pool or the local Ray instance; ``out`` is the output
+    directory, next to which submitit's folder goes by default).
 
     Raises:
         ValueError: An option of another backend (``--address`` without ``--backend ray``,
@@ -100,11 +104,12 @@ def _backend_options(args: argparse.Namespace, out: Path) -> dict[str, object]:
     if given and args.backend != "slurm":
         flags = ", ".join("--" + o.replace("_", "-") for o in given)
         raise ValueError(f"{flags}: options of --backend slurm, not {args.backend}")
+    workers = getattr(args, "workers", None)
     if args.backend == "local":
-        return {"workers": args.workers}
+        return {"workers": workers}
     if args.backend == "ray":
-        return {"address": args.address, "num_cpus": args.workers}
-    if args.workers is not None:
+        return {"address": args.address, "num_cpus": workers}
+    if workers is not None:
         raise ValueError("--workers is not an option of --backend slurm; use "
                          "--slurm-cpus-per-task and --slurm-array-parallelism")  # fmt: skip
     options: dict[str, object] = {
@@ -135,7 +140,7 @@ def _run(args: argparse.Namespace) -> int:
         else ([0] if args.quick else parse_seeds(DEFAULT_SEEDS))
     )
     out = _out_dir(args.out, "results/quick" if args.quick else DEFAULT_OUT)
-    options = _backend_options(args, out)
+    options = backend_options(args, out)
     if args.fresh:
         RunDir(out).remove()  # only a run directory, only what a run writes
     t0 = time.perf_counter()
@@ -221,6 +226,42 @@ def _perf(args: argparse.Namespace) -> int:
     return suite.main(args.suites)
 
 
+def add_backend_arguments(p: argparse.ArgumentParser) -> None:
+    """The ``--backend``, ``--address`` and ``--slurm-*`` options (see :func:`backend_options`)."""
+    p.add_argument(
+        "--backend",
+        choices=["local", "ray", "slurm"],
+        default="local",
+        help="where the episodes run: processes of this machine, Ray tasks (extra "
+        "annav-gym[ray]) or SLURM job arrays via submitit (extra annav-gym[slurm]); same "
+        "results, and a run resumes on any backend",
+    )
+    p.add_argument(
+        "--address",
+        help="--backend ray: the cluster to join ('auto' on a node of a running cluster, "
+        "HOST:6379, ray://HOST:10001); default: start a local Ray instance with --workers CPUs",
+    )
+    p.add_argument("--slurm-partition", help="--backend slurm: partition (default: the cluster's)")
+    p.add_argument(
+        "--slurm-time", type=int, help="--backend slurm: time limit of one array task [min] (60)"
+    )
+    p.add_argument(
+        "--slurm-cpus-per-task",
+        type=int,
+        help="--backend slurm: CPUs of one array task, each running one episode at a time (1)",
+    )
+    p.add_argument(
+        "--slurm-array-parallelism",
+        type=int,
+        help="--backend slurm: array tasks running at once (64)",
+    )
+    p.add_argument(
+        "--slurm-folder",
+        help="--backend slurm: submitit's folder for the pickled jobs, results and logs, "
+        "shared with the nodes (default OUT.slurm, next to the run directory)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``annav-bench``."""
     fmt = argparse.ArgumentDefaultsHelpFormatter
@@ -272,38 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the seeds of each agent x scenario as the robots of one vector env "
         "(same results)",
     )
-    p.add_argument(
-        "--backend",
-        choices=["local", "ray", "slurm"],
-        default="local",
-        help="where the episodes run: processes of this machine, Ray tasks (extra "
-        "annav-gym[ray]) or SLURM job arrays via submitit (extra annav-gym[slurm]); same "
-        "results, and a run resumes on any backend",
-    )
-    p.add_argument(
-        "--address",
-        help="--backend ray: the cluster to join ('auto' on a node of a running cluster, "
-        "HOST:6379, ray://HOST:10001); default: start a local Ray instance with --workers CPUs",
-    )
-    p.add_argument("--slurm-partition", help="--backend slurm: partition (default: the cluster's)")
-    p.add_argument(
-        "--slurm-time", type=int, help="--backend slurm: time limit of one array task [min] (60)"
-    )
-    p.add_argument(
-        "--slurm-cpus-per-task",
-        type=int,
-        help="--backend slurm: CPUs of one array task, each running one episode at a time (1)",
-    )
-    p.add_argument(
-        "--slurm-array-parallelism",
-        type=int,
-        help="--backend slurm: array tasks running at once (64)",
-    )
-    p.add_argument(
-        "--slurm-folder",
-        help="--backend slurm: submitit's folder for the pickled jobs, results and logs, "
-        "shared with the nodes (default OUT.slurm, next to the run directory)",
-    )
+    add_backend_arguments(p)
     p.set_defaults(func=_run)
 
     p = sub.add_parser(

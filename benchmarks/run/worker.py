@@ -9,6 +9,7 @@ directory itself and returns the records.
 
 from __future__ import annotations
 
+import platform
 import time
 from pathlib import Path
 
@@ -77,7 +78,18 @@ def compute_job(job: Job, code: str | None = None) -> list[EpisodeOutput]:
     Writes nothing: the driver writes the series and appends the records, so this runs on
     machines that do not share the driver's file system. ``code`` is the driver's
     :func:`~benchmarks.provenance.code_version` (default: this process's).
+
+    Raises:
+        ValueError: This process runs other code than ``code`` (a cluster node with
+            another version of the package).
     """
+    mine = code_version()
+    if code is not None and code != mine:
+        raise ValueError(
+            f"worker {platform.node()} runs annav-gym code {mine}, the driver {code}: "
+            "install the same version of the package on every node (records of different "
+            "code must not mix)"
+        )
     if isinstance(job, Task):
         return [_task_output(job, code)]
     return _group_outputs(job, code)

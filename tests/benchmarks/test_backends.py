@@ -6,10 +6,12 @@ from functools import partial
 import pytest
 
 from benchmarks import cli
+from benchmarks.results import code_version
 from benchmarks.run import runner
 from benchmarks.run.backends import BACKENDS, execute_jobs, make_backend
 from benchmarks.run.local import LocalBackend
 from benchmarks.run.plan import Task
+from benchmarks.run.worker import compute_job
 from tests.benchmarks.backend_helpers import (
     DyingBackend,
     always_die,
@@ -69,9 +71,17 @@ def test_execute_jobs_writes_the_series_before_yielding_the_records(tmp_path):
     from benchmarks.results import RunDir
 
     task = Task("pid", scenarios.get("nominal-line"), 3, 20)
-    (records,) = list(execute_jobs(LocalBackend(1), [task], tmp_path, "code-x"))
-    assert [r.key for r in records] == [task.key] and records[0].code == "code-x"
+    (records,) = list(execute_jobs(LocalBackend(1), [task], tmp_path, code_version()))
+    assert [r.key for r in records] == [task.key] and records[0].code == code_version()
     assert RunDir(tmp_path).series_path(*task.key).exists()
+
+
+def test_a_worker_running_other_code_refuses_the_job():
+    from benchmarks import scenarios
+
+    task = Task("pid", scenarios.get("nominal-line"), 3, 20)
+    with pytest.raises(ValueError, match="install the same version of the package"):
+        compute_job(task, code="0.0.0+other")
 
 
 def test_unknown_backend_and_options_are_value_errors():
