@@ -1,22 +1,27 @@
 """Turn a run directory of ``annav-bench run`` into paper-ready statistics, tables and plots.
 
 Input: a run directory (:mod:`benchmarks.results`). Output of :func:`report` (default
-``<run_dir>/report``): ``summary.csv`` (long format, every metric), ``summary.md`` and
-``summary.tex`` (one table per main metric, best per scenario in bold), ``summary.txt``
-(the terminal tables) and the plots of :mod:`benchmarks.report.plots`.
+``<run_dir>/report``): ``summary.csv`` (long format, every metric per cell),
+``overall.csv`` (aggregates over scenarios), ``summary.md`` and ``summary.tex`` (see
+:mod:`benchmarks.report.latex`), ``summary.txt`` (the terminal tables), the figures of
+:mod:`benchmarks.report.plots` and, on request, ``report.html`` (one self-contained page,
+:mod:`benchmarks.report.html`). One statistical convention holds everywhere; see
+:mod:`benchmarks.report.stats`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
+from benchmarks.report.latex import article, tex_escape
+from benchmarks.report.overall import aggregate_overall, format_overall, improvement_pairs
 from benchmarks.report.tables import (
     MAIN_METRICS,
     Aggregate,
     aggregate,
     check_metric,
     format_table,
-    tex_escape,
     write_tables,
 )
 from benchmarks.results import EpisodeRecord, load_results
@@ -24,42 +29,63 @@ from benchmarks.results import EpisodeRecord, load_results
 __all__ = ["MAIN_METRICS", "Aggregate", "aggregate", "format_table", "make_plots", "report",
            "tex_escape", "write_tables"]  # fmt: skip
 
+Progress = Callable[[str], None]
+"""Receives one line per step of the report (e.g. ``print`` to stderr)."""
 
-def make_plots(
-    run_dir: Path, out_dir: Path, records: list[EpisodeRecord] | None = None
-) -> list[Path]:
-    """Trajectory, error-over-time and bar plots (PNG + PDF); see :mod:`benchmarks.report.plots`."""
+
+def make_plots(run_dir: Path, out_dir: Path, records: list[EpisodeRecord] | None = None,
+               progress: Progress | None = None) -> list[Path]:  # fmt: skip
+    """The figures (PNG + PDF) of :mod:`benchmarks.report.plots`."""
     from benchmarks.report import plots
 
-    return plots.make_plots(run_dir, out_dir, records)
+    return plots.make_plots(run_dir, out_dir, records, progress=progress)
 
 
 def report(run_dir: Path, out_dir: Path | None = None, plots: bool = True,
-           metric: str = "rms_pos_err_m") -> str:  # fmt: skip
-    """Load, aggregate, write the tables (and plots) into ``out_dir``; return the terminal text.
+           metric: str = "rms_pos_err_m", html: bool = False,
+           progress: Progress | None = None) -> str:  # fmt: skip
+    """Load, aggregate, write the tables (and figures, and the HTML page); return the text.
 
     Args:
         run_dir: Results directory of ``annav-bench run``.
         out_dir: Output directory (default ``run_dir / "report"``).
-        plots: Also write the plots.
-        metric: Metric of the first terminal table (a success-rate table follows).
+        plots: Also write the figures.
+        metric: Headline metric: the first terminal table (a success-rate table follows),
+            the aggregate over scenarios and the probability of improvement.
+        html: Also write ``report.html``.
+        progress: Called with a line per step (statistics, each figure, the page).
 
     Raises:
         ValueError: No results in ``run_dir``, an unknown ``metric``, or ``out_dir`` is a file.
     """
     run_dir = Path(run_dir)
+    say = progress or (lambda _: None)
     records = load_results(run_dir)
+    say(f"report: statistics of {len(records)} episodes")
     aggs = aggregate(records)
     check_metric(aggs, metric)
     out = Path(out_dir) if out_dir is not None else run_dir / "report"
     if out.exists() and not out.is_dir():
         raise ValueError(f"report directory {out} exists and is not a directory")
-    write_tables(aggs, out)
-    if plots:
-        make_plots(run_dir, out, records)
-    parts = [format_table(aggs, metric)]
-    if metric != "success" and any(g.metric == "success" for g in aggs):
-        parts.append(format_table(aggs, "success"))
+    present = {g.metric for g in aggs}
+    over_metrics = [m for m in dict.fromkeys([metric, *MAIN_METRICS]) if m in present]
+    overall = aggregate_overall(records, over_metrics)
+    improvement = improvement_pairs(records, metric)
+    write_tables(aggs, out, overall=overall, improvement=improvement, headline=metric)
+    figures = make_plots(run_dir, out, records, progress=say) if plots else []
+    pdfs = [p.name for p in figures if p.suffix == ".pdf"]
+    (out / "article.tex").write_text(
+        article(pdfs, [n for n in pdfs if n.startswith("scores_")]), encoding="utf-8"
+    )
+    parts = [format_table(aggs, metric, overall=overall)]
+    if metric != "success" and "success" in present:
+        parts.append(format_table(aggs, "success", overall=overall))
+    parts.append(format_overall(overall, improvement, metric))
     text = "\n\n".join(parts)
     (out / "summary.txt").write_text(text + "\n", encoding="utf-8")
+    if html:
+        from benchmarks.report.html import write_html
+
+        say("report: writing report.html")
+        write_html(run_dir, out, aggs, overall, improvement, metric, figures)
     return text

@@ -1,29 +1,41 @@
-"""Plots of a results directory (PNG + PDF): trajectories, error over time, metric bars.
+"""Figures of a results directory (PNG + PDF) at print size, in the style of :mod:`.style`.
 
 Called through :func:`benchmarks.report.make_plots`. matplotlib is imported inside the
 functions, and figures are built with :class:`matplotlib.figure.Figure` (no pyplot, no global
 backend or figure registry: nothing to close, safe headless and inside other GUIs).
-Missing or unreadable series files are skipped.
+Missing or unreadable series files are skipped. Written per scenario:
+``trajectories_<s>`` and ``error_<s>`` (one column); per metric of :data:`SCORE_METRICS`:
+``scores_<m>`` (two columns; skipped when every value shows the same); for the headline
+metric: ``overall_<m>`` and ``profile_<m>`` (one column).
 """
 
 from __future__ import annotations
 
 import re
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from annav_gym.metrics import METRIC_INFO
-from benchmarks.report.tables import aggregate
+from benchmarks.report import style
+from benchmarks.report.overall import aggregate_overall, samples
+from benchmarks.report.stats import performance_profile
+from benchmarks.report.tables import aggregate, decimals
 from benchmarks.results import EpisodeRecord, RunDir, load_results, read_series
 
-BAR_METRICS: tuple[str, ...] = (
-    "rms_pos_err_m", "rms_heading_err_rad", "control_effort_v2s", "success",
-)  # fmt: skip
-"""Metrics with a grouped bar chart (scenarios on x, one bar per agent, 95% CI)."""
+SCORE_METRICS: tuple[str, ...] = (
+    "rms_pos_err_m",
+    "rms_heading_err_rad",
+    "control_effort_v2s",
+    "success",
+)
+"""Metrics with a per-scenario score figure (mean over seeds, 95 % CI, one mark per agent)."""
+HEADLINE = "rms_pos_err_m"
+"""Metric of the aggregate and performance-profile figures."""
+EVENT_STYLE = {"push": ":", "parameter change": "--"}
+"""Line style of each kind of event marker."""
 
 
 def _safe(name: str) -> str:
@@ -32,9 +44,32 @@ def _safe(name: str) -> str:
 
 def _save(fig: Any, out_dir: Path, stem: str) -> list[Path]:
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.pdf"]
-    fig.savefig(paths[0], dpi=150, metadata={"Software": None})
+    fig.savefig(paths[0], dpi=200, metadata={"Software": None})
     fig.savefig(paths[1], metadata={"CreationDate": None, "Creator": None, "Producer": None})
     return paths
+
+
+def scenario_events(run_dir: Path, scenario: str) -> list[tuple[str, float]]:
+    """``[(kind, time_s)]`` of a scenario's pushes and parameter changes, sorted by time.
+
+    Read from the manifest's ``config.scenario_definitions``; a run without them falls back
+    to the registered scenario of that name (none if it is unknown).
+    """
+    try:
+        defs = RunDir(run_dir).read_manifest()["config"].get("scenario_definitions") or {}
+    except ValueError:
+        defs = {}
+    pert: Any = (defs.get(scenario) or {}).get("env", {}).get("perturbations")
+    if pert is None:
+        from benchmarks.scenarios import get
+
+        try:
+            pert = get(scenario).describe()["env"]["perturbations"]
+        except ValueError:
+            return []
+    events = [("push", float(p["time_s"])) for p in pert.get("pushes", [])]
+    events += [("parameter change", float(c["time_s"])) for c in pert.get("changes", [])]
+    return sorted(events, key=lambda e: e[1])
 
 
 def _seed_bands(series: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, ...]:
@@ -50,85 +85,252 @@ def _seed_bands(series: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, ...]:
         return t, np.nanmedian(stack, axis=0), np.nanmin(stack, axis=0), np.nanmax(stack, axis=0)
 
 
-def make_plots(run_dir: Path, out_dir: Path,
-               records: Sequence[EpisodeRecord] | None = None) -> list[Path]:  # fmt: skip
-    """Write the plots of a results directory into ``out_dir``; return the written paths.
+def _legend(fig: Any, ax: Any, n: int) -> None:
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(
+            handles,
+            labels,
+            loc="outside lower center",
+            ncols=min(4, n),
+            handlelength=2.0,
+            columnspacing=1.0,
+        )
 
-    Per scenario: ``trajectories_<scenario>`` (reference and each agent's path for its
-    lowest seed with a series, equal axes) and ``error_<scenario>`` (``pos_err_m`` over time:
-    median over seeds, shaded between min and max). Per metric of :data:`BAR_METRICS` with
-    data: ``bars_<metric>`` (scenarios on x, one bar per agent, 95% bootstrap CI). A scenario
-    whose series are all missing gets no trajectory/error plot.
-    """
+
+def _scenario_figures(
+    run: RunDir,
+    sc: str,
+    per_agent: dict[str, list[dict[str, np.ndarray]]],
+    colors: dict[str, str],
+    dashes: dict[str, Any],
+    out_dir: Path,
+) -> list[Path]:
     from matplotlib.figure import Figure
 
+    words = style.scenario_title(sc)
+    fig = Figure(figsize=(style.ONE_COLUMN_IN, 3.3), layout="constrained")
+    ax = fig.add_subplot()
+    ref = next(iter(per_agent.values()))[0]["reference_pose"]
+    ax.plot(ref[:, 0], ref[:, 1], color=style.REFERENCE_COLOR, lw=1.6, label="reference")
+    for a, ss in per_agent.items():
+        ax.plot(
+            ss[0]["pose"][:, 0], ss[0]["pose"][:, 1], color=colors[a], ls=dashes[a], lw=0.9, label=a
+        )
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"Paths, {words.lower()} (lowest seed)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    _legend(fig, ax, len(per_agent) + 1)
+    paths = _save(fig, out_dir, f"trajectories_{_safe(sc)}")
+
+    fig = Figure(figsize=(style.ONE_COLUMN_IN, 2.8), layout="constrained")
+    ax = fig.add_subplot()
+    positive = True
+    for a, ss in per_agent.items():
+        t, med, lo, hi = _seed_bands(ss)
+        ax.fill_between(t, lo, hi, color=colors[a], alpha=0.18, lw=0)
+        ax.plot(t, med, color=colors[a], ls=dashes[a], lw=0.9, label=a)
+        positive = positive and bool(np.all(lo[np.isfinite(lo)] > 0))
+    if positive:
+        ax.set_yscale("log")
+    seen: set[str] = set()
+    for kind, t_ev in scenario_events(run.path, sc):
+        ax.axvline(
+            t_ev,
+            color=style.REFERENCE_COLOR,
+            ls=EVENT_STYLE.get(kind, ":"),
+            lw=0.9,
+            label=None if kind in seen else kind,
+            zorder=0,
+        )
+        seen.add(kind)
+    n = max(len(s) for s in per_agent.values())
+    ax.set(
+        xlabel="time [s]",
+        ylabel="position error [m]",
+        title=f"Position error, {words.lower()} (median of {n} seeds, band: range)",
+    )
+    ax.grid(alpha=0.3, which="major")
+    _legend(fig, ax, len(per_agent) + len(seen))
+    return paths + _save(fig, out_dir, f"error_{_safe(sc)}")
+
+
+def _scores(
+    records: Sequence[EpisodeRecord],
+    metric: str,
+    agents: list[str],
+    scenarios: list[str],
+    colors: dict[str, str],
+    out_dir: Path,
+) -> list[Path]:
+    """Mean and 95 % CI per (scenario, agent); nothing when every shown value is equal."""
+    from matplotlib.figure import Figure
+
+    cells = {(g.agent, g.scenario): g for g in aggregate(records, [metric])}
+    d = decimals([g.mean for g in cells.values()])
+    if len({f"{g.mean:.{d}f}" for g in cells.values()}) < 2:
+        return []  # a chart of equal bars says nothing; the tables say it
+    fig = Figure(figsize=(style.TWO_COLUMN_IN, 2.9), layout="constrained")
+    ax = fig.add_subplot()
+    width = 0.8 / max(1, len(agents))
+    x = np.arange(len(scenarios), dtype=np.float64)
+    means = np.array([g.mean for g in cells.values()])
+    log = bool(np.all(means > 0)) and means.max() / means.min() > 20
+    for i, a in enumerate(agents):
+        gs = [cells.get((a, s)) for s in scenarios]
+        mean = np.array([np.nan if g is None else g.mean for g in gs])
+        err = np.array(
+            [[0.0, 0.0] if g is None else [g.mean - g.ci_low, g.ci_high - g.mean] for g in gs]
+        ).T
+        ax.errorbar(
+            x + (i - (len(agents) - 1) / 2) * width,
+            mean,
+            yerr=np.clip(err, 0, None),
+            fmt="o",
+            ms=3.0,
+            capsize=1.5,
+            elinewidth=0.8,
+            color=colors[a],
+            label=a,
+        )
+    if log:
+        ax.set_yscale("log")
+    for k in range(1, len(scenarios)):
+        ax.axvline(k - 0.5, color="0.85", lw=0.5, zorder=0)
+    ax.set_xticks(x, [style.scenario_title(s) for s in scenarios], rotation=25, ha="right")
+    ax.set_xlim(-0.5, len(scenarios) - 0.5)
+    ax.set_ylabel(style.long_label(metric))
+    ax.set_title(
+        f"{style.sentence(style.long_label(metric, False))} per scenario: mean over "
+        "seeds with 95 % bootstrap CI"
+    )
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    return _save(fig, out_dir, f"scores_{metric}")
+
+
+def _overall(
+    records: Sequence[EpisodeRecord],
+    metric: str,
+    agents: list[str],
+    colors: dict[str, str],
+    out_dir: Path,
+) -> list[Path]:
+    """Mean over scenarios and IQM of episodes per agent, with stratified 95 % CIs."""
+    from matplotlib.figure import Figure
+
+    ov = {o.agent: o for o in aggregate_overall(records, [metric])}
+    shown = [a for a in agents if a in ov]
+    if not shown:
+        return []
+    fig = Figure(figsize=(style.ONE_COLUMN_IN, 0.9 + 0.28 * len(shown)), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    y = np.arange(len(shown))[::-1]
+    for ax, (name, key) in zip(
+        axes, (("Mean over scenarios", "mean"), ("IQM of episodes", "iqm")), strict=True
+    ):
+        for yi, a in zip(y, shown, strict=True):
+            o = ov[a]
+            v, lo, hi = getattr(o, key), getattr(o, f"{key}_low"), getattr(o, f"{key}_high")
+            ax.plot([lo, hi], [yi, yi], color=colors[a], lw=3.0, solid_capstyle="butt", alpha=0.6)
+            ax.plot([v], [yi], "|", color=colors[a], ms=9, mew=1.5)
+        ax.set_title(name)
+        ax.grid(alpha=0.3, axis="x")
+        ax.set_xlabel(style.long_label(metric))
+    axes[0].set_yticks(y, shown)
+    fig.suptitle(
+        f"{style.sentence(style.long_label(metric, False))}, all scenarios (95 % stratified CI)"
+    )
+    return _save(fig, out_dir, f"overall_{metric}")
+
+
+def _profile(
+    records: Sequence[EpisodeRecord],
+    metric: str,
+    agents: list[str],
+    colors: dict[str, str],
+    dashes: dict[str, Any],
+    out_dir: Path,
+) -> list[Path]:
+    """Fraction of episodes with ``metric <= tau`` over ``tau`` (all scenarios pooled)."""
+    from matplotlib.figure import Figure
+
+    cells = samples(records, metric)
+    pooled = {
+        a: np.concatenate([v for (b, _), v in cells.items() if b == a])
+        for a in agents
+        if any(b == a for b, _ in cells)
+    }
+    if not pooled:
+        return []
+    every = np.concatenate(list(pooled.values()))
+    log = bool(np.all(every > 0)) and every.max() / every.min() > 10
+    lo, hi = float(every.min()), float(every.max())
+    taus = np.geomspace(lo / 1.2, hi * 1.2, 400) if log else np.linspace(lo, hi, 400)
+    fig = Figure(figsize=(style.ONE_COLUMN_IN, 2.8), layout="constrained")
+    ax = fig.add_subplot()
+    for a, v in pooled.items():
+        ax.step(
+            taus,
+            performance_profile(v, taus),
+            where="post",
+            color=colors[a],
+            ls=dashes[a],
+            lw=1.0,
+            label=f"{a} ({v.size} episodes)",
+        )
+    if log:
+        ax.set_xscale("log")
+    ax.set(
+        xlabel=f"threshold {style.long_label(metric)}",
+        ylabel="fraction of episodes",
+        title=f"Performance profile: episodes with {style.long_label(metric, False)} <= threshold",
+        ylim=(-0.02, 1.02),
+    )
+    ax.grid(alpha=0.3)
+    _legend(fig, ax, len(pooled))
+    return _save(fig, out_dir, f"profile_{metric}")
+
+
+def make_plots(
+    run_dir: Path,
+    out_dir: Path,
+    records: Sequence[EpisodeRecord] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[Path]:
+    """Write the figures of a results directory into ``out_dir``; return the written paths.
+
+    See the module docstring for the files; ``progress`` gets a line per figure group.
+    """
+    import matplotlib
+
+    say = progress or (lambda _: None)
     run_dir, out_dir = Path(run_dir), Path(out_dir)
     run = RunDir(run_dir)
     records = load_results(run_dir) if records is None else list(records)
     out_dir.mkdir(parents=True, exist_ok=True)
     agents = list(dict.fromkeys(r.agent for r in records))
     scenarios = list(dict.fromkeys(r.scenario for r in records))
-    colors = {a: f"C{i % 10}" for i, a in enumerate(agents)}
+    colors, dashes = style.agent_colors(agents), style.agent_dashes(agents)
     written: list[Path] = []
-    for sc in scenarios:
-        per_agent: dict[str, list[dict[str, np.ndarray]]] = {}
-        for a in agents:
-            seeds = sorted(r.seed for r in records if r.agent == a and r.scenario == sc)
-            loaded = [read_series(run.series_path(a, sc, k)) for k in seeds]
-            if found := [s for s in loaded if s is not None]:
-                per_agent[a] = found
-        if not per_agent:
-            continue
-        fig = Figure(figsize=(6.0, 5.0), layout="constrained")
-        ax = fig.add_subplot()
-        ref = next(iter(per_agent.values()))[0]["reference_pose"]
-        ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.5, label="reference")
-        for a, ss in per_agent.items():
-            ax.plot(ss[0]["pose"][:, 0], ss[0]["pose"][:, 1], color=colors[a], lw=1.2, label=a)
-        ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{sc}: paths (lowest seed)")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize="small")
-        written += _save(fig, out_dir, f"trajectories_{_safe(sc)}")
-
-        fig = Figure(figsize=(7.0, 4.0), layout="constrained")
-        ax = fig.add_subplot()
-        positive = True
-        for a, ss in per_agent.items():
-            t, med, lo, hi = _seed_bands(ss)
-            ax.fill_between(t, lo, hi, color=colors[a], alpha=0.2, lw=0)
-            ax.plot(t, med, color=colors[a], lw=1.2, label=f"{a} (n={len(ss)})")
-            positive = positive and bool(np.all(lo > 0))
-        if positive:
-            ax.set_yscale("log")
-        ax.set(xlabel="t [s]", ylabel="position error [m]",
-               title=f"{sc}: median over seeds, band = min..max")  # fmt: skip
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize="small")
-        written += _save(fig, out_dir, f"error_{_safe(sc)}")
-
-    present = {m for r in records for m in r.metrics}
-    aggs = aggregate(records, [m for m in BAR_METRICS if m in present])
-    for metric in BAR_METRICS:
-        cells = {(g.agent, g.scenario): g for g in aggs if g.metric == metric}
-        if not cells:
-            continue
-        fig = Figure(figsize=(max(6.0, 1.2 * len(scenarios) + 2.0), 4.0), layout="constrained")
-        ax = fig.add_subplot()
-        width = 0.8 / max(1, len(agents))
-        x = np.arange(len(scenarios), dtype=np.float64)
-        for i, a in enumerate(agents):
-            gs = [cells.get((a, s)) for s in scenarios]
-            mean = np.array([np.nan if g is None else g.mean for g in gs])
-            err = np.array([[0.0, 0.0] if g is None else [g.mean - g.ci_low, g.ci_high - g.mean]
-                            for g in gs]).T  # fmt: skip
-            ax.bar(x + (i - (len(agents) - 1) / 2) * width, mean, width, yerr=np.clip(err, 0, None),
-                   capsize=2, color=colors[a], label=a)  # fmt: skip
-        info = METRIC_INFO.get(metric)
-        ax.set_xticks(x, scenarios, rotation=30, ha="right")
-        ax.set_ylabel(f"{metric} [{info.unit if info else '-'}]")
-        ax.set_title(f"{metric}: mean over seeds, 95% bootstrap CI")
-        ax.grid(alpha=0.3, axis="y")
-        ax.legend(fontsize="small")
-        written += _save(fig, out_dir, f"bars_{metric}")
+    rc: Any = style.RC
+    with matplotlib.rc_context(rc):
+        for i, sc in enumerate(scenarios, 1):
+            say(f"plots: scenario {i}/{len(scenarios)} {sc}")
+            per_agent: dict[str, list[dict[str, np.ndarray]]] = {}
+            for a in agents:
+                seeds = sorted(r.seed for r in records if r.agent == a and r.scenario == sc)
+                loaded = [read_series(run.series_path(a, sc, k)) for k in seeds]
+                if found := [s for s in loaded if s is not None]:
+                    per_agent[a] = found
+            if per_agent:
+                written += _scenario_figures(run, sc, per_agent, colors, dashes, out_dir)
+        present = {m for r in records for m in r.metrics}
+        say("plots: scores per scenario, aggregate and performance profile")
+        for metric in SCORE_METRICS:
+            if metric in present:
+                written += _scores(records, metric, agents, scenarios, colors, out_dir)
+        if HEADLINE in present:
+            written += _overall(records, HEADLINE, agents, colors, out_dir)
+            written += _profile(records, HEADLINE, agents, colors, dashes, out_dir)
     return written

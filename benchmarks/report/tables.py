@@ -1,11 +1,12 @@
-"""Statistics and tables of a run's records: terminal, CSV, Markdown and LaTeX.
+"""Statistics per table cell and the terminal, CSV and Markdown tables of a run.
 
 Statistics per (agent, scenario, metric) cell, over the seeds that have the metric: mean,
-sample std (``ddof=1``), interquartile mean and a percentile-bootstrap 95% CI of the mean.
-Each cell's bootstrap draws from its own generator, seeded from the report seed and the
-cell's names, so a cell's CI does not change when agents or scenarios are added. Agents and
-scenarios are ordered as in the manifest (names missing there follow, sorted). Only numpy is
-needed.
+sample std (``ddof=1``), interquartile mean and a 95 % percentile-bootstrap CI of the mean
+(the convention of :mod:`benchmarks.report.stats`). Each cell's bootstrap draws from its
+own generator, seeded from the report seed and the cell's names, so a cell's CI does not
+change when agents or scenarios are added. Agents and scenarios are ordered as in the
+manifest (names missing there follow, sorted). The aggregates over scenarios are in
+:mod:`benchmarks.report.overall`, the LaTeX tables in :mod:`benchmarks.report.latex`.
 """
 
 from __future__ import annotations
@@ -20,25 +21,51 @@ from pathlib import Path
 import numpy as np
 
 from annav_gym.metrics import METRIC_INFO
-from benchmarks.report.stats import bootstrap_ci, cell_rng, iqm
+from benchmarks.report.overall import format_overall, markdown_overall, samples
+from benchmarks.report.stats import N_BOOT, Overall, bootstrap_ci, cell_rng, interval, iqm
+from benchmarks.report.style import long_label, lower_is_better, unit
 from benchmarks.results import EpisodeRecord
 
 MAIN_METRICS: tuple[str, ...] = (
-    "rms_pos_err_m", "max_pos_err_m", "final_pos_err_m", "rms_heading_err_rad",
-    "settling_time_s", "rms_eta_err", "control_effort_v2s", "electrical_energy_j",
-    "saturation_share", "success",
-)  # fmt: skip
+    "rms_pos_err_m",
+    "max_pos_err_m",
+    "final_pos_err_m",
+    "rms_heading_err_rad",
+    "settling_time_s",
+    "rms_eta_err",
+    "control_effort_v2s",
+    "electrical_energy_j",
+    "saturation_share",
+    "success",
+)
 """Metrics of the Markdown/LaTeX tables (the CSV holds every metric)."""
 
-CSV_HEADER = ("agent", "scenario", "metric", "unit", "n", "mean", "std", "iqm", "ci_low",
-              "ci_high")  # fmt: skip
+CSV_HEADER = (
+    "agent",
+    "scenario",
+    "metric",
+    "unit",
+    "n",
+    "mean",
+    "std",
+    "iqm",
+    "ci_low",
+    "ci_high",
+    "ci_note",
+)
 MAX_WIDTH = 120
 """Width budget of :func:`format_table`; wider tables are split into agent column groups."""
+CONVENTION = "mean over seeds [95% bootstrap CI]"
+"""How a cell reads, in every table."""
 
 
 @dataclass(frozen=True)
 class Aggregate:
-    """Statistics of one metric of one (agent, scenario) cell over its seeds."""
+    """Statistics of one metric of one (agent, scenario) cell over its seeds.
+
+    ``note`` is ``"n=1"`` or ``"identical seeds"`` when the cell has no interval (then
+    ``ci_low == ci_high == mean``), else ``""``.
+    """
 
     agent: str
     scenario: str
@@ -49,15 +76,21 @@ class Aggregate:
     iqm: float
     ci_low: float
     ci_high: float
+    note: str = ""
 
 
-def _metric_order(records: Sequence[EpisodeRecord]) -> list[str]:
+def metric_order(records: Sequence[EpisodeRecord]) -> list[str]:
+    """The metrics present in ``records``, known ones in :data:`METRIC_INFO` order first."""
     present = {m for r in records for m in r.metrics}
     return [m for m in METRIC_INFO if m in present] + sorted(present - set(METRIC_INFO))
 
 
-def aggregate(records: Sequence[EpisodeRecord], metrics: Sequence[str] | None = None,
-              n_boot: int = 2000, seed: int = 0) -> list[Aggregate]:  # fmt: skip
+def aggregate(
+    records: Sequence[EpisodeRecord],
+    metrics: Sequence[str] | None = None,
+    n_boot: int = N_BOOT,
+    seed: int = 0,
+) -> list[Aggregate]:
     """Statistics per (agent, scenario, metric) over the seeds that have the metric.
 
     Non-finite values count as missing. Cells come in record order, metrics in ``metrics``
@@ -67,49 +100,46 @@ def aggregate(records: Sequence[EpisodeRecord], metrics: Sequence[str] | None = 
     Raises:
         ValueError: A metric name is neither known nor present in the records.
     """
-    names = list(metrics) if metrics is not None else _metric_order(records)
+    names = list(metrics) if metrics is not None else metric_order(records)
     known = set(METRIC_INFO) | {m for r in records for m in r.metrics}
     unknown = [m for m in names if m not in known]
     if unknown:
         raise ValueError(f"unknown metric(s) {unknown}; valid: {', '.join(sorted(known))}")
-    cells: dict[tuple[str, str], list[EpisodeRecord]] = {}
-    for r in records:
-        cells.setdefault((r.agent, r.scenario), []).append(r)
+    cells = list(dict.fromkeys((r.agent, r.scenario) for r in records))
+    per_metric = {m: samples(records, m) for m in names}
     out: list[Aggregate] = []
-    for (agent, scenario), recs in cells.items():
+    for agent, scenario in cells:
         for m in names:
-            x = np.array([r.metrics[m] for r in recs if m in r.metrics], dtype=np.float64)
-            x = x[np.isfinite(x)]
-            if x.size == 0:
+            x = per_metric[m].get((agent, scenario))
+            if x is None:
                 continue
-            lo, hi = bootstrap_ci(x, cell_rng(seed, agent, scenario, m), n_boot=n_boot)
+            mean, note = float(np.mean(x)), interval(x)
+            lo, hi = (
+                (mean, mean)
+                if note
+                else bootstrap_ci(x, cell_rng(seed, agent, scenario, m), n_boot=n_boot)
+            )
             std = float(np.std(x, ddof=1)) if x.size > 1 else 0.0
-            out.append(Aggregate(agent, scenario, m, int(x.size), float(np.mean(x)), std,
-                                 iqm(x), lo, hi))  # fmt: skip
+            out.append(Aggregate(agent, scenario, m, int(x.size), mean, std, iqm(x), lo, hi, note))
     return out
 
 
-# ---------------------------------------------------------------- tables
+# ---------------------------------------------------------------- number format
 
 
-def _lower_is_better(metric: str) -> bool:
-    info = METRIC_INFO.get(metric)
-    return True if info is None else info.lower_is_better
-
-
-def _unit(metric: str) -> str:
-    info = METRIC_INFO.get(metric)
-    return "" if info is None else info.unit
-
-
-def _decimals(values: Sequence[float]) -> int:
+def decimals(values: Sequence[float]) -> int:
     """Decimals showing 3 significant digits of the largest magnitude (0 to 6)."""
     top = max((abs(v) for v in values if math.isfinite(v)), default=0.0)
     return 2 if top == 0.0 else int(min(6, max(0, 2 - math.floor(math.log10(top)))))
 
 
+def ci_text(mean: float, low: float, high: float, note: str, d: int) -> tuple[str, str]:
+    """``("0.012", "[0.010, 0.014]")``, or the note in brackets when there is no interval."""
+    return f"{mean:.{d}f}", f"[{note}]" if note else f"[{low:.{d}f}, {high:.{d}f}]"
+
+
 @dataclass(frozen=True)
-class _Grid:
+class Grid:
     """The cells of one metric's table, with the number format and the best-of rules."""
 
     metric: str
@@ -119,56 +149,34 @@ class _Grid:
     decimals: int
 
     def fmt(self, v: float) -> str:
+        """A value in the table's format."""
         return f"{v:.{self.decimals}f}"
 
     def best(self, values: dict[str, float]) -> set[str]:
         """Agents whose displayed value equals the best of ``values`` (none if < 2 values)."""
         if len(values) < 2:
             return set()
-        top = self.fmt((min if _lower_is_better(self.metric) else max)(values.values()))
+        top = self.fmt((min if lower_is_better(self.metric) else max)(values.values()))
         return {a for a, v in values.items() if self.fmt(v) == top}
 
-    def overall(self) -> dict[str, tuple[float, int]]:
-        """Per agent: the mean over scenarios of its cell means, and its number of scenarios."""
-        out: dict[str, tuple[float, int]] = {}
-        for a in self.agents:
-            means = [c.mean for s in self.scenarios if (c := self.cells.get((a, s)))]
-            if means:
-                out[a] = (float(np.mean(means)), len(means))
-        return out
-
-    def render(self, cell: Callable[[Aggregate], str], bold: Callable[[str], str],
-               esc: Callable[[str], str], missing: str,
-               ) -> tuple[list[list[str]], list[str]]:  # fmt: skip
-        """Body rows (escaped scenario name first) and the mean-over-scenarios cells."""
-        rows = []
-        for s in self.scenarios:
-            best = self.best({a: c.mean for a in self.agents if (c := self.cells.get((a, s)))})
-            row = [esc(s)]
-            for a in self.agents:
-                c = self.cells.get((a, s))
-                row.append(missing if c is None else bold(cell(c)) if a in best else cell(c))
-            rows.append(row)
-        overall, n_s, total = self.overall(), len(self.scenarios), []
-        best = self.best({a: m for a, (m, k) in overall.items() if k == n_s})
-        for a in self.agents:
-            m = overall.get(a)
-            txt = missing if m is None else self.fmt(m[0])
-            txt += "" if m is None or m[1] == n_s else f" ({m[1]}/{n_s})"
-            total.append(bold(txt) if a in best else txt)
-        return rows, total
+    def text(self, c: Aggregate) -> tuple[str, str]:
+        """Mean and interval texts of a cell."""
+        return ci_text(c.mean, c.ci_low, c.ci_high, c.note, self.decimals)
 
 
-def _grid(aggs: Sequence[Aggregate], metric: str, agents: Sequence[str] | None = None,
-          scenarios: Sequence[str] | None = None) -> _Grid:  # fmt: skip
+def grid(
+    aggs: Sequence[Aggregate],
+    metric: str,
+    agents: Sequence[str] | None = None,
+    scenarios: Sequence[str] | None = None,
+) -> Grid:
+    """The :class:`Grid` of ``metric`` (agents and scenarios in first-seen order by default)."""
     sel = [g for g in aggs if g.metric == metric]
     agents = list(agents) if agents is not None else list(dict.fromkeys(g.agent for g in sel))
     if scenarios is None:
         scenarios = list(dict.fromkeys(g.scenario for g in sel))
     cells = {(g.agent, g.scenario): g for g in sel if g.agent in agents and g.scenario in scenarios}
-    return _Grid(
-        metric, agents, list(scenarios), cells, _decimals([c.mean for c in cells.values()])
-    )
+    return Grid(metric, agents, list(scenarios), cells, decimals([c.mean for c in cells.values()]))
 
 
 def check_metric(aggs: Sequence[Aggregate], metric: str) -> None:
@@ -178,43 +186,90 @@ def check_metric(aggs: Sequence[Aggregate], metric: str) -> None:
         raise ValueError(f"unknown metric {metric!r}; valid metrics: {', '.join(valid)}")
 
 
-def _title(metric: str) -> tuple[str, str]:
-    """``"metric [unit]"`` and ``"description (lower is better)"``."""
+def title(metric: str) -> str:
+    """``"RMS position error [m] (rms_pos_err_m): <formula>; lower is better"``."""
     info = METRIC_INFO.get(metric)
-    better = "lower" if _lower_is_better(metric) else "higher"
-    desc = f"{info.description} ({better} is better)" if info else f"({better} is better)"
-    return f"{metric} [{_unit(metric) or '-'}]", desc
+    better = "lower" if lower_is_better(metric) else "higher"
+    desc = f": {info.description}" if info else ""
+    return f"{long_label(metric)} ({metric}){desc}; {better} is better"
+
+
+def _rows(
+    g: Grid,
+    overall: dict[str, Overall],
+    join: Callable[[str, str], str],
+    bold: Callable[[str], str],
+    missing: str,
+) -> tuple[list[list[str]], list[str]]:
+    """Body cells per scenario and the mean-over-scenarios cells (agents in order)."""
+    rows = []
+    for s in g.scenarios:
+        best = g.best({a: c.mean for a in g.agents if (c := g.cells.get((a, s)))})
+        row = []
+        for a in g.agents:
+            c = g.cells.get((a, s))
+            row.append(
+                missing if c is None else bold(join(*g.text(c))) if a in best else join(*g.text(c))
+            )
+        rows.append(row)
+    n_s = len(g.scenarios)
+    full = {a: o.mean for a, o in overall.items() if o.n_scenarios == n_s}
+    best, total = g.best(full), []
+    for a in g.agents:
+        o = overall.get(a)
+        if o is None:
+            total.append(missing)
+            continue
+        txt = join(*ci_text(o.mean, o.mean_low, o.mean_high, o.note, g.decimals))
+        txt += "" if o.n_scenarios == n_s else f" ({o.n_scenarios}/{n_s})"
+        total.append(bold(txt) if a in best else txt)
+    return rows, total
 
 
 def _cut(s: str, width: int) -> str:
     return s if len(s) <= width else s[: width - 1] + "~"
 
 
-def format_table(aggs: Sequence[Aggregate], metric: str = "rms_pos_err_m",
-                 agents: Sequence[str] | None = None, scenarios: Sequence[str] | None = None,
-                 ) -> str:  # fmt: skip
+def format_table(
+    aggs: Sequence[Aggregate],
+    metric: str = "rms_pos_err_m",
+    agents: Sequence[str] | None = None,
+    scenarios: Sequence[str] | None = None,
+    overall: Sequence[Overall] = (),
+) -> str:
     """Terminal table of one metric: rows scenarios, columns agents, ``mean [95% CI]``.
 
-    The best agent per scenario is starred; the last row is the mean over scenarios (with
-    ``(k/N)`` when an agent lacks some scenarios, and then never starred). Tables wider than
-    120 columns are split into groups of agent columns; long names are cut (``~``).
+    The best agent per scenario is starred; the last row is the mean over scenarios with
+    its stratified CI when ``overall`` holds it (``(k/N)`` when an agent lacks some
+    scenarios, and then never starred). Tables wider than 120 columns are split into
+    groups of agent columns; long names are cut (``~``).
 
     Raises:
         ValueError: ``metric`` is unknown (the message lists the valid names).
     """
     check_metric(aggs, metric)
-    g = _grid(aggs, metric, agents, scenarios)
+    g = grid(aggs, metric, agents, scenarios)
     ns = sorted({c.n for c in g.cells.values()})
     n_txt = "-" if not ns else str(ns[0]) if len(ns) == 1 else f"{ns[0]}-{ns[-1]}"
-    lines = [": ".join(_title(metric)),
-             f"mean [95% bootstrap CI] over seeds (n = {n_txt} per cell); * = best"]  # fmt: skip
+    lines = [
+        title(metric),
+        f"{CONVENTION} (n = {n_txt} per cell); * = best; last row: mean "
+        "over scenarios [95% stratified bootstrap CI]",
+    ]
     if not g.agents or not g.scenarios:
         return "\n".join([*lines, "(no data)"])
-    rows, total = g.render(lambda c: f"{g.fmt(c.mean)} [{g.fmt(c.ci_low)}, {g.fmt(c.ci_high)}]",
-                           lambda t: t + "*", str, "-")  # fmt: skip
+    ov = {o.agent: o for o in overall if o.metric == metric}
+    for a in g.agents:  # no stratified CI given: the plain mean over scenarios
+        means = [c.mean for s in g.scenarios if (c := g.cells.get((a, s)))]
+        if a not in ov and means:
+            m = float(np.mean(means))
+            ov[a] = Overall(a, metric, len(means), 0, m, m, m, m, m, m, "no CI")
+    rows, total = _rows(g, ov, lambda m, ci: f"{m} {ci}", lambda t: t + "*", "-")
+    rows = [[s, *r] for s, r in zip(g.scenarios, rows, strict=True)]
     last = "mean over scenarios"
     col0 = min(28, max(len(last), *(len(s) for s in g.scenarios)))
-    width = {a: max(len(r[j + 1]) for r in [*rows, [""] + total]) for j, a in enumerate(g.agents)}
+    width = {a: max(len(r[j + 1]) for r in [*rows, ["", *total]]) for j, a in enumerate(g.agents)}
+    width = {a: max(w, len(a)) for a, w in width.items()}
     groups: list[list[int]] = [[]]
     for j, a in enumerate(g.agents):
         used = col0 + sum(width[g.agents[i]] + 2 for i in groups[-1])
@@ -233,71 +288,137 @@ def format_table(aggs: Sequence[Aggregate], metric: str = "rms_pos_err_m",
     return "\n".join(lines)
 
 
-_TEX = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
-        "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
-        "^": r"\textasciicircum{}", "|": r"\textbar{}", "<": r"\textless{}",
-        ">": r"\textgreater{}"}  # fmt: skip
+def _md_escape(s: str) -> str:
+    return s.replace("|", "\\|")
 
 
-def tex_escape(s: str) -> str:
-    """Escape the LaTeX special characters of plain text."""
-    return "".join(_TEX.get(ch, ch) for ch in s)
-
-
-def _markdown(g: _Grid) -> list[str]:
-    name, desc = _title(g.metric)
-    rows, total = g.render(lambda c: f"{g.fmt(c.mean)} ± {g.fmt(c.std)}", lambda t: f"**{t}**",
-                           lambda s: s.replace("|", "\\|"), "–")  # fmt: skip
-    lines = [f"### {name}", "", f"{desc}; mean ± std over seeds, best per row in bold.", "",
-             "| scenario | " + " | ".join(a.replace("|", "\\|") for a in g.agents) + " |",
-             "|---|" + "---:|" * len(g.agents)]  # fmt: skip
-    lines += ["| " + " | ".join(r) + " |" for r in [*rows, ["*mean over scenarios*", *total]]]
+def markdown_table(g: Grid, overall: Sequence[Overall] = ()) -> list[str]:
+    """One metric's Markdown table (rows scenarios, columns agents, best in bold)."""
+    ov = {o.agent: o for o in overall if o.metric == g.metric}
+    rows, total = _rows(g, ov, lambda m, ci: f"{m} {ci}", lambda t: f"**{t}**", "–")
+    lines = [
+        f"### {long_label(g.metric)}",
+        "",
+        f"{title(g.metric)}. {CONVENTION}; best per "
+        "row in bold; last row: mean over scenarios [95% stratified bootstrap CI].",
+        "",
+        "| scenario | " + " | ".join(map(_md_escape, g.agents)) + " |",
+        "|---|" + "---:|" * len(g.agents),
+    ]
+    body = [[_md_escape(s), *r] for s, r in zip(g.scenarios, rows, strict=True)]
+    if ov:
+        body.append(["*mean over scenarios*", *total])
+    lines += ["| " + " | ".join(r) + " |" for r in body]
     return [*lines, ""]
 
 
-def _latex(g: _Grid) -> list[str]:
-    name, desc = _title(g.metric)
-    rows, total = g.render(lambda c: f"{g.fmt(c.mean)} $\\pm$ {g.fmt(c.std)}",
-                           lambda t: f"\\textbf{{{t}}}", tex_escape, "--")  # fmt: skip
-    caption = f"{tex_escape(name)}: {tex_escape(desc)}; mean $\\pm$ std over seeds, best in bold."
-    lines = [r"\begin{table}[htbp]", r"\centering", f"\\caption{{{caption}}}",
-             f"\\label{{tab:{g.metric.replace('_', '-')}}}",
-             r"\begin{tabular}{l" + "r" * len(g.agents) + "}", r"\toprule",
-             " & ".join(["Scenario", *map(tex_escape, g.agents)]) + r" \\",
-             r"\midrule"]  # fmt: skip
-    lines += [" & ".join(r) + r" \\" for r in rows]
-    lines += [r"\midrule", " & ".join(["Mean over scenarios", *total]) + r" \\"]
-    return [*lines, r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
-
-
-def write_tables(aggs: Sequence[Aggregate], out_dir: Path,
-                 metrics: Sequence[str] = MAIN_METRICS) -> list[Path]:  # fmt: skip
+def write_tables(
+    aggs: Sequence[Aggregate],
+    out_dir: Path,
+    metrics: Sequence[str] = MAIN_METRICS,
+    overall: Sequence[Overall] = (),
+    improvement: Sequence[tuple[str, str, float, float, float]] = (),
+    headline: str = "rms_pos_err_m",
+) -> list[Path]:
     r"""Write ``summary.csv`` (every aggregate), ``summary.md`` and ``summary.tex``.
 
-    The Markdown and LaTeX files hold one table per metric of ``metrics`` that has data
-    (rows scenarios, columns agents, ``mean ± std``, best per row in bold); the LaTeX tables
-    need ``\usepackage{booktabs}``. CSV floats are written with ``repr`` (they parse back
-    exactly).
+    The Markdown file holds the aggregate over scenarios of ``headline`` (with the
+    probability of improvement) and one table per metric of ``metrics`` that has data;
+    the LaTeX file is :func:`benchmarks.report.latex.latex_document_tables` (it needs
+    ``\usepackage{booktabs}``). CSV floats are written with ``repr`` (they parse back
+    exactly); ``overall.csv`` holds the aggregates over scenarios.
 
     Returns:
         The written paths.
     """
+    from benchmarks.report.latex import latex_tables
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CSV_HEADER)
     for g in aggs:
-        w.writerow([g.agent, g.scenario, g.metric, _unit(g.metric), g.n, repr(g.mean),
-                    repr(g.std), repr(g.iqm), repr(g.ci_low), repr(g.ci_high)])  # fmt: skip
-    grids = [g for g in (_grid(aggs, m) for m in metrics) if g.agents and g.scenarios]
-    md = ["# Benchmark summary", "", *(ln for g in grids for ln in _markdown(g))]
-    tex = ["% annav-bench summary tables; requires \\usepackage{booktabs}", ""]
-    tex += [ln for g in grids for ln in _latex(g)]
+        w.writerow(
+            [
+                g.agent,
+                g.scenario,
+                g.metric,
+                unit(g.metric),
+                g.n,
+                repr(g.mean),
+                repr(g.std),
+                repr(g.iqm),
+                repr(g.ci_low),
+                repr(g.ci_high),
+                g.note,
+            ]
+        )
+    obuf = io.StringIO()
+    w = csv.writer(obuf, lineterminator="\n")
+    w.writerow(
+        [
+            "agent",
+            "metric",
+            "unit",
+            "n_scenarios",
+            "n_episodes",
+            "mean",
+            "mean_ci_low",
+            "mean_ci_high",
+            "iqm",
+            "iqm_ci_low",
+            "iqm_ci_high",
+            "ci_note",
+        ]
+    )
+    for o in overall:
+        w.writerow(
+            [
+                o.agent,
+                o.metric,
+                unit(o.metric),
+                o.n_scenarios,
+                o.n_episodes,
+                *(repr(v) for v in (o.mean, o.mean_low, o.mean_high, o.iqm, o.iqm_low, o.iqm_high)),
+                o.note,
+            ]
+        )
+    grids = [g for g in (grid(aggs, m) for m in metrics) if g.agents and g.scenarios]
+    md = ["# Benchmark summary", ""]
+    if any(o.metric == headline for o in overall):
+        md += [*markdown_overall(overall, improvement, headline), ""]
+    md += [ln for g in grids for ln in markdown_table(g, overall)]
+    tex = latex_tables(aggs, overall, improvement, metrics, headline)
     paths = []
-    for name, text in (("summary.csv", buf.getvalue()), ("summary.md", "\n".join(md)),
-                       ("summary.tex", "\n".join(tex))):  # fmt: skip
+    for name, text in (
+        ("summary.csv", buf.getvalue()),
+        ("overall.csv", obuf.getvalue()),
+        ("summary.md", "\n".join(md)),
+        ("summary.tex", tex),
+    ):
         path = out_dir / name
         path.write_text(text, encoding="utf-8")
         paths.append(path)
     return paths
+
+
+__all__ = [
+    "CONVENTION",
+    "CSV_HEADER",
+    "MAIN_METRICS",
+    "Aggregate",
+    "Grid",
+    "aggregate",
+    "check_metric",
+    "ci_text",
+    "decimals",
+    "format_overall",
+    "format_table",
+    "grid",
+    "markdown_table",
+    "metric_order",
+    "samples",
+    "title",
+    "write_tables",
+]

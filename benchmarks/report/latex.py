@@ -1,0 +1,342 @@
+r"""LaTeX tables that fit a column: agents as rows, metrics as columns, booktabs rules.
+
+``summary.tex`` holds, in this order: the aggregate over scenarios (``tab:overall``), the
+probability of improvement of the headline metric (``tab:improvement``) and one table per
+scenario (``tab:scenario-<name>``). Every cell is a mean with its 95 % CI in a smaller row
+below (``[n=1]`` / ``[identical seeds]`` when there is no interval); the best agent per
+column is bold. Columns are grouped into as many ``tabular``\ s as needed for each to fit
+``width_pt`` (the ``\columnwidth`` of a one-column ``article``, 345 pt, by default; pass
+252 pt for a two-column IEEE paper), judged from the widths of Computer Modern glyphs. The
+tables need ``\usepackage{booktabs}``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from benchmarks.report.overall import Improvement, improvement_text
+from benchmarks.report.stats import Overall
+from benchmarks.report.style import long_label, lower_is_better, short_label, unit_text
+
+LATEX_METRICS: tuple[str, ...] = (
+    "rms_pos_err_m",
+    "max_pos_err_m",
+    "rms_heading_err_rad",
+    "settling_time_s",
+    "control_effort_v2s",
+    "success",
+)
+"""Metrics of the LaTeX tables (a table taller than a page would not float)."""
+ARTICLE_COLUMN_PT = 345.0
+"""``\\columnwidth`` of a one-column 10 pt ``article`` [pt]."""
+TABCOLSEP_PT = 6.0
+"""LaTeX's default ``\\tabcolsep`` [pt]."""
+
+_TEX = {
+    "\\": r"\textbackslash{}",
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+    "|": r"\textbar{}",
+    "<": r"\textless{}",
+    ">": r"\textgreater{}",
+}
+# widths of cmr10 glyphs [pt at 10 pt]; others: 5.5 (lower case), 7.5 (upper case)
+_W = {
+    **dict.fromkeys("0123456789", 5.0),
+    ".": 2.8,
+    ",": 2.8,
+    "[": 2.8,
+    "]": 2.8,
+    " ": 3.3,
+    "-": 3.3,
+    "=": 7.8,
+    "(": 3.9,
+    ")": 3.9,
+    "/": 5.0,
+    "i": 2.8,
+    "l": 2.8,
+    "j": 3.1,
+    "t": 3.9,
+    "f": 3.1,
+    "r": 3.9,
+    "m": 8.3,
+    "w": 7.2,
+    "M": 9.2,
+    "W": 10.3,
+}
+
+
+def tex_escape(s: str) -> str:
+    """Escape the LaTeX special characters of plain text."""
+    return "".join(_TEX.get(ch, ch) for ch in s)
+
+
+def tex_label(s: str) -> str:
+    """:func:`tex_escape` with unit powers as superscripts (``V^2 s`` -> ``V$^{2}$ s``)."""
+    return tex_escape(s).replace(r"\textasciicircum{}2", "$^{2}$")
+
+
+def text_width_pt(text: str, size_pt: float, bold: bool = False) -> float:
+    """Estimated width of plain ``text`` set in Computer Modern at ``size_pt`` [pt]."""
+    w = sum(_W.get(c, 7.5 if c.isupper() else 5.5) for c in text) * size_pt / 10.0
+    return w * (1.15 if bold else 1.0)
+
+
+class _Col:
+    """One metric column: header, unit, per-agent (mean, CI, bold) texts."""
+
+    def __init__(self, metric: str, cells: dict[str, tuple[float, str, str]]) -> None:
+        self.metric, self.head, self.unit = metric, short_label(metric), unit_text(metric)
+        best = None
+        if len(cells) > 1:
+            pick = min if lower_is_better(metric) else max
+            top = pick(v for v, _, _ in cells.values())
+            shown = {a: m for a, (v, m, _) in cells.items() if v == top}
+            best = next(iter(shown.values()))
+        self.cells = {a: (m, ci, m == best) for a, (_, m, ci) in cells.items()}
+
+    def width(self) -> float:
+        w = [text_width_pt(self.head, 9), text_width_pt(self.unit, 9)]
+        for m, ci, b in self.cells.values():
+            w += [text_width_pt(m, 9, b), text_width_pt(ci, 8)]
+        return max(w) + 2 * TABCOLSEP_PT
+
+
+def _chunks(cols: list[_Col], first_pt: float, width_pt: float) -> list[list[_Col]]:
+    out: list[list[_Col]] = [[]]
+    for c in cols:
+        used = first_pt + sum(k.width() for k in out[-1])
+        if out[-1] and used + c.width() > width_pt:
+            out.append([])
+        out[-1].append(c)
+    return out
+
+
+def _tabulars(agents: Sequence[str], cols: list[_Col], width_pt: float) -> list[str]:
+    first = max(text_width_pt(a, 9) for a in [*agents, "Agent"]) + 2 * TABCOLSEP_PT
+    lines: list[str] = []
+    for k, chunk in enumerate(_chunks(cols, first, width_pt)):
+        if k:
+            lines += [r"\par\medskip"]
+        lines += [
+            r"\begin{tabular}{l" + "r" * len(chunk) + "}",
+            r"\toprule",
+            " & ".join(["Agent", *(tex_label(c.head) for c in chunk)]) + r" \\",
+            " & ".join(["", *(tex_label(c.unit) for c in chunk)]) + r" \\",
+            r"\midrule",
+        ]
+        for a in agents:
+            means, cis = [tex_escape(a)], [""]
+            for c in chunk:
+                m, ci, bold = c.cells.get(a, ("--", "", False))
+                means.append(f"\\textbf{{{m}}}" if bold else m)
+                cis.append(f"{{\\footnotesize {tex_escape(ci)}}}" if ci else "")
+            lines += [" & ".join(means) + r" \\", " & ".join(cis) + r" \\[2pt]"]
+        lines[-1] = lines[-1].removesuffix(r"[2pt]")
+        lines += [r"\bottomrule", r"\end{tabular}"]
+    return lines
+
+
+def _table(caption: str, label: str, body: list[str]) -> list[str]:
+    return [
+        r"\begin{table}[htbp]",
+        r"\centering",
+        r"\small",
+        f"\\caption{{{caption}}}",
+        f"\\label{{{label}}}",
+        *body,
+        r"\end{table}",
+        "",
+    ]
+
+
+def _fmt_cells(
+    values: dict[str, tuple[float, float, float, str]],
+) -> dict[str, tuple[float, str, str]]:
+    from benchmarks.report.tables import ci_text, decimals
+
+    d = decimals([v[0] for v in values.values()])
+    out = {}
+    for a, (mean, lo, hi, note) in values.items():
+        m, ci = ci_text(mean, lo, hi, note, d)
+        out[a] = (float(m), m, ci)
+    return out
+
+
+def _words(metrics: Sequence[str]) -> str:
+    parts = [
+        tex_label(long_label(m))
+        + (" (lower is better)" if lower_is_better(m) else " (higher is better)")
+        for m in metrics
+    ]
+    return "; ".join(parts)
+
+
+def latex_tables(
+    aggs: Sequence[object],
+    overall: Sequence[Overall],
+    improvement: Sequence[Improvement],
+    metrics: Sequence[str],
+    headline: str = "rms_pos_err_m",
+    width_pt: float = ARTICLE_COLUMN_PT,
+) -> str:
+    """The LaTeX of ``summary.tex`` (see the module docstring).
+
+    Args:
+        aggs: The per-cell :class:`~benchmarks.report.tables.Aggregate` values.
+        overall: The aggregates over scenarios.
+        improvement: The probability-of-improvement pairs of ``headline``.
+        metrics: Metrics to show (those of :data:`LATEX_METRICS` among them, in its order).
+        headline: The metric of the improvement table.
+        width_pt: Width every ``tabular`` must fit [pt].
+
+    Raises:
+        ValueError: ``width_pt`` is not positive.
+    """
+    from benchmarks.report.tables import Aggregate
+
+    if not width_pt > 0:
+        raise ValueError(f"width_pt must be > 0, got {width_pt!r}")
+    cells = [g for g in aggs if isinstance(g, Aggregate)]
+    shown = [m for m in LATEX_METRICS if m in metrics and any(g.metric == m for g in cells)]
+    agents = list(dict.fromkeys(g.agent for g in cells))
+    scenarios = list(dict.fromkeys(g.scenario for g in cells))
+    out = ["% annav-bench summary tables; requires \\usepackage{booktabs}", ""]
+    n_s = len(scenarios)
+    cols = []
+    for m in shown:
+        vals = {
+            o.agent: (o.mean, o.mean_low, o.mean_high, o.note)
+            for o in overall
+            if o.metric == m and o.n_scenarios == n_s
+        }
+        if vals:
+            cols.append(_Col(m, _fmt_cells(vals)))
+    if cols:
+        caption = (
+            f"Results over all {n_s} scenarios: the mean over scenarios of the "
+            "per-scenario means over seeds, with its 95\\,\\% stratified bootstrap "
+            "confidence interval below; best in bold. Metrics: "
+            f"{_words([c.metric for c in cols])}."
+        )
+        out += _table(caption, "tab:overall", _tabulars(agents, cols, width_pt))
+    if improvement:
+        better = "lower" if lower_is_better(headline) else "higher"
+        body = [
+            r"\begin{tabular}{llr}",
+            r"\toprule",
+            r"Agent X & Agent Y & $P(X \text{ better than } Y)$ \\".replace(r"\text", r"\mbox"),
+            r"\midrule",
+        ]
+        body += [
+            f"{tex_escape(p[0])} & {tex_escape(p[1])} & {improvement_text(p)} \\\\"
+            for p in improvement
+        ]
+        body += [r"\bottomrule", r"\end{tabular}"]
+        caption = (
+            f"Probability of improvement: the probability that agent X has a {better} "
+            f"{tex_escape(long_label(headline, False))} than agent Y in an episode, "
+            "averaged over the scenarios both ran, with its 95\\,\\% stratified "
+            "bootstrap confidence interval."
+        )
+        out += _table(caption, "tab:improvement", body)
+    for s in scenarios:
+        cols = []
+        for m in shown:
+            vals = {
+                g.agent: (g.mean, g.ci_low, g.ci_high, g.note)
+                for g in cells
+                if g.metric == m and g.scenario == s
+            }
+            if vals:
+                cols.append(_Col(m, _fmt_cells(vals)))
+        if not cols:
+            continue
+        ns = sorted({g.n for g in cells if g.scenario == s})
+        n_txt = str(ns[0]) if len(ns) == 1 else f"{ns[0]}--{ns[-1]}"
+        caption = (
+            f"Scenario ``{tex_escape(s)}'': mean over {n_txt} seeds with its 95\\,\\% "
+            "bootstrap confidence interval below; best in bold. Metrics: "
+            f"{_words([c.metric for c in cols])}."
+        )
+        label = "tab:scenario-" + "".join(ch if ch.isalnum() or ch in "-." else "-" for ch in s)
+        out += _table(caption, label, _tabulars(agents, cols, width_pt))
+    return "\n".join(out)
+
+
+_CAPTIONS = {
+    "trajectories": "Paths of the agents and the reference on scenario ``{}'' (lowest seed).",
+    "error": "Position error over time on scenario ``{}'': median over seeds, band from the "
+    "minimum to the maximum; vertical lines mark pushes and parameter changes.",
+    "scores": "{} per scenario: mean over seeds with its 95\\,\\% bootstrap confidence interval.",
+    "overall": "{} over all scenarios: mean of the per-scenario means and IQM of all episodes, "
+    "with 95\\,\\% stratified bootstrap confidence intervals.",
+    "profile": "Performance profile of the {}: fraction of all episodes with an error at or "
+    "below the threshold.",
+}
+
+
+def figure_caption(name: str) -> str:
+    """A caption in words for a figure file of :mod:`benchmarks.report.plots`."""
+    from benchmarks.report.style import sentence
+
+    stem = name.removesuffix(".pdf").removesuffix(".png")
+    kind, _, rest = stem.partition("_")
+    if kind not in _CAPTIONS:
+        return tex_escape(stem.replace("_", " "))
+    if kind in ("trajectories", "error"):
+        return _CAPTIONS[kind].format(tex_escape(rest))
+    label = tex_label(long_label(rest, with_unit=kind != "profile"))
+    return _CAPTIONS[kind].format(sentence(label) if kind != "profile" else label)
+
+
+def article(figures: Sequence[str], wide: Sequence[str] = ()) -> str:
+    r"""A one-column ``article`` showing ``summary.tex`` and the figures (``article.tex``).
+
+    A preview of how the tables and figures sit in a paper: compile it in the report
+    directory with ``pdflatex article.tex``. One-column figures (3.5 in) appear at print
+    size; the two-column figures in ``wide`` (7.16 in, for ``figure*``) are scaled to the
+    text width.
+
+    Args:
+        figures: PDF file names in the report directory, in order.
+        wide: Those of them drawn two columns wide.
+    """
+    lines = [
+        r"\documentclass{article}",
+        r"\usepackage{booktabs}",
+        r"\usepackage{graphicx}",
+        r"\renewcommand{\topfraction}{0.9}",
+        r"\renewcommand{\bottomfraction}{0.9}",
+        r"\renewcommand{\textfraction}{0.05}",
+        r"\renewcommand{\floatpagefraction}{0.6}",
+        r"\setcounter{topnumber}{4}",
+        r"\setcounter{totalnumber}{6}",
+        r"\begin{document}",
+        r"\section*{annav-bench results}",
+        r"Tables~\ref{tab:overall}--\ref{tab:improvement} aggregate the scenarios; "
+        r"one table per scenario follows.",
+        "",
+        r"\input{summary.tex}",
+        r"\clearpage",
+    ]
+    for k, name in enumerate(figures):
+        width = r"[width=\textwidth]" if name in wide else ""
+        caption = figure_caption(name)
+        lines += [
+            r"\begin{figure}[htbp]",
+            r"\centering",
+            f"\\includegraphics{width}{{{name}}}",
+            f"\\caption{{{caption}}}",
+            r"\end{figure}",
+        ]
+        if k % 6 == 5:
+            lines.append(r"\clearpage")
+    return "\n".join([*lines, r"\end{document}", ""])
