@@ -85,6 +85,23 @@ def _seed_bands(series: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, ...]:
         return t, np.nanmedian(stack, axis=0), np.nanmin(stack, axis=0), np.nanmax(stack, axis=0)
 
 
+def _plain_log(ax: Any, which: str) -> None:
+    """Log scale on ``which`` (``"x"``/``"y"``) with plain tick labels (``0.01``).
+
+    Mathtext powers of ten set their exponents at 70 % of the tick size, below
+    :data:`~benchmarks.report.style.MIN_TEXT_PT`; minor ticks are labelled only when the
+    axis spans less than a decade.
+    """
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    getattr(ax, f"set_{which}scale")("log")
+    lo, hi = getattr(ax, f"get_{which}lim")()
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    axis.set_major_formatter(plain)
+    axis.set_minor_formatter(plain if hi < 10 * lo else NullFormatter())
+
+
 def _legend(fig: Any, ax: Any, n: int) -> None:
     handles, labels = ax.get_legend_handles_labels()
     if handles:
@@ -132,7 +149,7 @@ def _scenario_figures(
         ax.plot(t, med, color=colors[a], ls=dashes[a], lw=0.9, label=a)
         positive = positive and bool(np.all(lo[np.isfinite(lo)] > 0))
     if positive:
-        ax.set_yscale("log")
+        _plain_log(ax, "y")
     seen: set[str] = set()
     for kind, t_ev in scenario_events(run.path, sc):
         ax.axvline(
@@ -194,7 +211,7 @@ def _scores(
             label=a,
         )
     if log:
-        ax.set_yscale("log")
+        _plain_log(ax, "y")
     for k in range(1, len(scenarios)):
         ax.axvline(k - 0.5, color="0.85", lw=0.5, zorder=0)
     ax.set_xticks(x, [style.scenario_title(s) for s in scenarios], rotation=25, ha="right")
@@ -280,7 +297,7 @@ def _profile(
             label=f"{a} ({v.size} episodes)",
         )
     if log:
-        ax.set_xscale("log")
+        _plain_log(ax, "x")
     ax.set(
         xlabel=f"threshold {style.long_label(metric)}",
         ylabel="fraction of episodes",

@@ -220,7 +220,10 @@ def _rows(
         if o is None:
             total.append(missing)
             continue
-        txt = join(*ci_text(o.mean, o.mean_low, o.mean_high, o.note, g.decimals))
+        if o.n_episodes == 0:  # a plain mean, no resampling behind it
+            txt = g.fmt(o.mean)
+        else:
+            txt = join(*ci_text(o.mean, o.mean_low, o.mean_high, o.note, g.decimals))
         txt += "" if o.n_scenarios == n_s else f" ({o.n_scenarios}/{n_s})"
         total.append(bold(txt) if a in best else txt)
     return rows, total
@@ -253,8 +256,8 @@ def format_table(
     n_txt = "-" if not ns else str(ns[0]) if len(ns) == 1 else f"{ns[0]}-{ns[-1]}"
     lines = [
         title(metric),
-        f"{CONVENTION} (n = {n_txt} per cell); * = best; last row: mean "
-        "over scenarios [95% stratified bootstrap CI]",
+        f"{CONVENTION} (n = {n_txt} per cell); * = best",
+        "last row: mean over scenarios [95% stratified bootstrap CI]",
     ]
     if not g.agents or not g.scenarios:
         return "\n".join([*lines, "(no data)"])
@@ -263,7 +266,7 @@ def format_table(
         means = [c.mean for s in g.scenarios if (c := g.cells.get((a, s)))]
         if a not in ov and means:
             m = float(np.mean(means))
-            ov[a] = Overall(a, metric, len(means), 0, m, m, m, m, m, m, "no CI")
+            ov[a] = Overall(a, metric, len(means), 0, m, m, m, m, m, m, "")
     rows, total = _rows(g, ov, lambda m, ci: f"{m} {ci}", lambda t: t + "*", "-")
     rows = [[s, *r] for s, r in zip(g.scenarios, rows, strict=True)]
     last = "mean over scenarios"

@@ -146,6 +146,9 @@ def test_aggregate_matches_hand_computed(records):
     assert ("imc_pid", "payload-step", "fb_share") not in cell
     one = rp.aggregate(records[:1], ["rms_pos_err_m"])
     assert (one[0].n, one[0].std, one[0].ci_low, one[0].ci_high) == (1, 0.0, 0.010, 0.010)
+    assert one[0].note == "n=1"
+    assert cell[("paper", "nominal-circle", "success")].note == "identical seeds"
+    assert s.note == "" and s.ci_low < s.mean < s.ci_high
     with pytest.raises(ValueError, match="unknown metric"):
         rp.aggregate(records, ["nope"])
 
@@ -169,14 +172,16 @@ def test_aggregate_ci_independent_of_other_cells_and_seeded(records):
 def test_format_table_contents_and_unknown_metric(records):
     aggs = rp.aggregate(records, n_boot=300)
     text = rp.format_table(aggs)
-    assert "rms_pos_err_m [m]" in text and "lower is better" in text
+    assert "RMS position error [m] (rms_pos_err_m)" in text and "lower is better" in text
     for name in AGENTS + SCENARIOS + ["mean over scenarios"]:
         assert name in text
     g = next(a for a in aggs if a.metric == "rms_pos_err_m")
     assert f"0.0120 [{g.ci_low:.4f}, {g.ci_high:.4f}]*" in text  # best (paper) starred
     assert "0.0180*" in text  # mean over scenarios of paper: (0.012 + 0.024) / 2
     assert text.index("paper") < text.index("imc_pid")  # manifest order
-    assert "0.67 [" in rp.format_table(aggs, "success")
+    success = rp.format_table(aggs, "success")
+    assert "0.67 [" in success and "1.00 [identical seeds]*" in success
+    assert not re.search(r"\[(\d\.\d+), \1\]", success)  # no zero-width interval
     fb = rp.format_table(aggs, "fb_share")
     assert "paper" in fb and "imc_pid" not in fb
     with pytest.raises(ValueError, match="valid metrics: .*rms_pos_err_m"):
@@ -194,14 +199,14 @@ def test_format_table_stays_within_120_columns():
         assert f"{0.0123 * (i + 1):.4f} [" in text
 
 
-def _md_table(md: str, metric: str) -> str:
-    return md.split(f"### {metric} [")[1].split("###")[0]
+def _md_table(md: str, label: str) -> str:
+    return md.split(f"### {label}")[1].split("###")[0]
 
 
 def test_write_tables_csv_markdown_latex(records, tmp_path):
     aggs = rp.aggregate(records, n_boot=300)
     paths = rp.write_tables(aggs, tmp_path / "out")
-    assert [p.name for p in paths] == ["summary.csv", "summary.md", "summary.tex"]
+    assert [p.name for p in paths] == ["summary.csv", "overall.csv", "summary.md", "summary.tex"]
     with open(paths[0], newline="") as f:
         rows = list(csv.DictReader(f))
     assert list(rows[0]) == list(rp.CSV_HEADER)
@@ -211,26 +216,28 @@ def test_write_tables_csv_markdown_latex(records, tmp_path):
             g.agent, g.scenario, g.metric, g.n)  # fmt: skip
         for k in ("mean", "std", "iqm", "ci_low", "ci_high"):
             assert float(row[k]) == getattr(g, k)
+        assert row["ci_note"] == g.note
     assert rows[0]["unit"] == "m"
 
-    md = paths[1].read_text()
-    rms = _md_table(md, "rms_pos_err_m")
-    assert "| nominal-circle | **0.0120 ± 0.0020** | 0.0330 ± 0.0030 |" in rms
-    assert "**0.0180**" in rms  # mean over scenarios
-    succ = _md_table(md, "success")
-    assert "| payload-step | **1.00 ± 0.00** | 0.67 ± 0.58 |" in succ  # higher is better
-    assert "| nominal-circle | **1.00 ± 0.00** | **1.00 ± 0.00** |" in succ  # tie
-    assert "### fb_share" not in md  # not a main metric
-    assert "### settling_time_s" not in md  # main metric without data
+    md = paths[2].read_text()
+    g = {(a.agent, a.scenario, a.metric): a for a in aggs}
+    c = g[("paper", "nominal-circle", "rms_pos_err_m")]
+    rms = _md_table(md, "RMS position error")
+    assert f"| nominal-circle | **0.0120 [{c.ci_low:.4f}, {c.ci_high:.4f}]** | 0.0330 [" in rms
+    assert "*mean over scenarios*" not in rms  # no aggregates given: no row
+    succ = _md_table(md, "success rate")
+    assert "| payload-step | **1.00 [identical seeds]** | 0.67 [" in succ  # higher is better
+    assert "| nominal-circle | **1.00 [identical seeds]** | **1.00 [identical seeds]** |" in succ
+    assert "### feedback share" not in md  # not a main metric
+    assert "### settling time" not in md  # main metric without data
 
-    tex = paths[2].read_text()
-    assert tex.count(r"\begin{table}") == 4
+    tex = paths[3].read_text()
+    assert tex.count(r"\begin{table}") == 2  # one per scenario (no aggregates given)
     for rule in (r"\toprule", r"\midrule", r"\bottomrule"):
         assert rule in tex
-    assert r"rms\_pos\_err\_m" in tex and r"imc\_pid" in tex
+    assert "RMS position error [m]" in tex and r"imc\_pid" in tex
     assert not re.search(r"(?<!\\)_", tex)
-    assert r"\textbf{0.0120 $\pm$ 0.0020}" in tex
-    assert "Mean over scenarios" in tex
+    assert r"\textbf{0.0120}" in tex and f"[{c.ci_low:.4f}, {c.ci_high:.4f}]" in tex
 
 
 def test_make_plots_writes_files_and_skips_missing_series(run_dir, records, tmp_path):
@@ -243,7 +250,9 @@ def test_make_plots_writes_files_and_skips_missing_series(run_dir, records, tmp_
         for kind in ("trajectories", "error"):
             assert {f"{kind}_{sc}.png", f"{kind}_{sc}.pdf"} <= names
     for m in ("rms_pos_err_m", "rms_heading_err_rad", "control_effort_v2s", "success"):
-        assert {f"bars_{m}.png", f"bars_{m}.pdf"} <= names
+        assert {f"scores_{m}.png", f"scores_{m}.pdf"} <= names
+    for kind in ("overall", "profile"):
+        assert {f"{kind}_rms_pos_err_m.png", f"{kind}_rms_pos_err_m.pdf"} <= names
     for p in paths:
         assert p.exists() and p.stat().st_size > 1000
         head = p.read_bytes()[:8]
@@ -261,16 +270,20 @@ def test_report_end_to_end_and_byte_identical(run_dir, tmp_path):
     with pytest.warns(UserWarning):
         text = report.report(run_dir)
     out = run_dir / "report"
-    assert "rms_pos_err_m [m]" in text and "success [-]" in text
+    assert "(rms_pos_err_m)" in text and "success rate (success)" in text
+    assert "Over scenarios: RMS position error [m]" in text
+    assert "paper  vs  imc_pid" in text  # probability of improvement
     assert (out / "summary.txt").read_text() == text + "\n"
-    assert (out / "bars_success.png").exists() and (out / "error_payload-step.pdf").exists()
-    first = {n: (out / n).read_bytes() for n in ("summary.csv", "summary.md", "summary.tex")}
+    assert (out / "scores_success.png").exists() and (out / "error_payload-step.pdf").exists()
+    assert not (out / "report.html").exists()  # only on request
+    names = ("summary.csv", "overall.csv", "summary.md", "summary.tex")
+    first = {n: (out / n).read_bytes() for n in names}
     with pytest.warns(UserWarning):
         text2 = report.report(run_dir, tmp_path / "again", plots=False)
     assert text2 == text
     for n, data in first.items():
         assert (tmp_path / "again" / n).read_bytes() == data
-    assert not (tmp_path / "again" / "bars_success.png").exists()
+    assert not (tmp_path / "again" / "scores_success.png").exists()
     with pytest.raises(ValueError, match="unknown metric"), pytest.warns(UserWarning):
         report.report(run_dir, tmp_path / "bad", metric="nope")
     assert not (tmp_path / "bad").exists()

@@ -1,0 +1,109 @@
+"""The statistics of the report: stratified bootstrap, aggregates, improvement, profiles."""
+
+import numpy as np
+import pytest
+
+from benchmarks.report import overall as ov
+from benchmarks.report import stats
+from benchmarks.results import EpisodeRecord
+
+
+def test_stratified_ci_resamples_within_strata():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(0.0, 0.1, 8), rng.normal(10.0, 0.1, 8)
+    mean_of_means = lambda *s, axis=-1: np.mean([np.mean(v, axis=axis) for v in s], axis=0)  # noqa: E731
+    lo, hi = stats.stratified_ci([a, b], mean_of_means, np.random.default_rng(1))
+    point = 0.5 * (a.mean() + b.mean())
+    assert lo < point < hi
+    # pooled resampling mixes the strata: its CI of the pooled mean is far wider
+    plo, phi = stats.bootstrap_ci(np.concatenate([a, b]), np.random.default_rng(1))
+    assert hi - lo < 0.1 * (phi - plo)
+    again = stats.stratified_ci([a, b], mean_of_means, np.random.default_rng(1))
+    assert again == (lo, hi)
+    # a stratum of one value is held fixed: adding it shifts the CI by its weight, no more
+    lo3, hi3 = stats.stratified_ci(
+        [a, b, np.array([30.0])], mean_of_means, np.random.default_rng(1)
+    )
+    assert lo3 == pytest.approx((2 * lo + 30.0) / 3) and hi3 == pytest.approx((2 * hi + 30.0) / 3)
+    assert stats.stratified_ci(
+        [np.array([1.0]), np.array([3.0])], mean_of_means, np.random.default_rng(0)
+    ) == (2.0, 2.0)
+    with pytest.raises(ValueError, match="empty"):
+        stats.stratified_ci([a, np.array([])], mean_of_means, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="level"):
+        stats.bootstrap_ci(a, np.random.default_rng(0), level=1.0)
+
+
+def test_interval_notes_and_overall():
+    assert stats.interval(np.array([0.3])) == "n=1"
+    assert stats.interval(np.array([0.3, 0.3, 0.3])) == "identical seeds"
+    assert stats.interval(np.array([0.3, 0.4])) == ""
+    one = stats.overall("a", "m", [np.array([1.0]), np.array([3.0])])
+    assert (one.note, one.mean, one.mean_low, one.mean_high) == ("n=1", 2.0, 2.0, 2.0)
+    same = stats.overall("a", "m", [np.array([1.0, 1.0]), np.array([3.0])])
+    assert same.note == "identical seeds" and same.mean_low == same.mean_high == 2.0
+    x = np.random.default_rng(2).normal(size=(3, 6))
+    o = stats.overall("a", "m", list(x))
+    assert o.note == "" and o.n_scenarios == 3 and o.n_episodes == 18
+    assert o.mean == pytest.approx(x.mean()) and o.iqm == pytest.approx(stats.iqm(x))
+    assert o.mean_low < o.mean < o.mean_high and o.iqm_low < o.iqm < o.iqm_high
+    assert stats.overall("a", "m", list(x), seed=1) != o
+
+
+def test_probability_of_improvement_closed_forms():
+    rng = np.random.default_rng(0)
+    lo_, hi_ = (
+        [np.array([1.0, 2.0]), np.array([0.1, 0.2])],
+        [np.array([3.0, 4.0]), np.array([0.3, 0.4])],
+    )
+    assert stats.probability_of_improvement(lo_, hi_, True, rng) == (1.0, 1.0, 1.0)
+    assert stats.probability_of_improvement(lo_, hi_, False, rng) == (0.0, 0.0, 0.0)
+    same = [np.array([1.0, 1.0])]
+    assert stats.probability_of_improvement(same, same, True, rng)[0] == 0.5  # ties count half
+    x, y = [np.array([1.0, 3.0])], [np.array([2.0, 4.0])]  # pairs: 1<2, 1<4, 3>2, 3<4
+    p, lo, hi = stats.probability_of_improvement(x, y, True, rng)
+    assert p == 0.75 and lo <= p <= hi
+    q = stats.probability_of_improvement(y, x, True, rng)[0]
+    assert p + q == 1.0
+    with pytest.raises(ValueError, match="same"):
+        stats.probability_of_improvement(x, y + y, True, rng)
+
+
+def test_performance_profile_is_the_empirical_cdf():
+    v = np.array([0.3, 0.1, 0.2, 0.2])
+    assert stats.performance_profile(v, np.array([0.0, 0.1, 0.2, 0.25, 1.0])).tolist() == [
+        0.0,
+        0.25,
+        0.75,
+        0.75,
+        1.0,
+    ]
+    with pytest.raises(ValueError):
+        stats.performance_profile(np.array([]), np.array([1.0]))
+
+
+def _recs(values: dict[tuple[str, str], list[float]]) -> list[EpisodeRecord]:
+    return [
+        EpisodeRecord(a, s, k, {"rms_pos_err_m": v}, 0.0, 1)
+        for (a, s), vs in values.items()
+        for k, v in enumerate(vs)
+    ]
+
+
+def test_aggregate_overall_and_pairs_from_records():
+    recs = _recs(
+        {
+            ("a", "s"): [1.0, 2.0],
+            ("a", "t"): [5.0, 7.0],
+            ("b", "s"): [3.0, 4.0],
+            ("c", "t"): [0.5, 0.6],
+        }
+    )
+    got = {o.agent: o for o in ov.aggregate_overall(recs, ["rms_pos_err_m"])}
+    assert got["a"].mean == pytest.approx((1.5 + 6.0) / 2) and got["a"].n_scenarios == 2
+    assert got["b"].n_scenarios == 1
+    pairs = {(x, y): p for x, y, p, _, _ in ov.improvement_pairs(recs, "rms_pos_err_m")}
+    assert pairs == {("a", "b"): 1.0, ("a", "c"): 0.0}  # only shared scenarios; b, c share none
+    assert ov.improvement_text(("a", "b", 1.0, 1.0, 1.0)) == "1.00 [no overlap]"
+    assert ov.improvement_text(("a", "b", 0.5, 0.5, 0.5)) == "0.50 [n=1 or identical seeds]"
+    assert ov.improvement_text(("a", "b", 0.62, 0.4, 0.8)) == "0.62 [0.40, 0.80]"
