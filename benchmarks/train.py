@@ -8,7 +8,9 @@ Space through :class:`~annav_gym.vector.sb3.SB3TrackingVecEnv`, observations nor
 SB3's ``VecNormalize``, actions in ``[-1, 1]``), read the algorithm's hyperparameters from
 an rl-zoo3-format YAML file, learn with periodic validation on fixed scenarios the policy
 never trains on, keep the best model, and write next to it the observation statistics,
-the learning curve (CSV + PNG) and a JSON summary (steps, wall time, seed, metrics).
+the learning curve (CSV + PNG) and a JSON summary (steps, wall time, seed, metrics). With
+``tensorboard`` installed, ``<out_dir>/tb`` holds SB3's scalars and, per validation, the
+validation metric (``validation/rms_pos_err_m``, ``validation/success``).
 """
 
 from __future__ import annotations
@@ -192,6 +194,11 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 **validate(snapshot_agent, steps=config.validation_steps),
             }
             torch.set_num_threads(config.torch_threads)  # the agents set one thread
+            # the validation metric beside SB3's scalars in TensorBoard (one point per
+            # validation, at the env step it ran), as SB3's EvalCallback does
+            self.logger.record("validation/rms_pos_err_m", row["val_rms_pos_err_m"])
+            self.logger.record("validation/success", row["val_success"])
+            self.logger.dump(self.num_timesteps)
             curve.append(row)
             _write_curve_csv(out / f"{config.stem}_curve.csv", curve)  # survives a kill
             better = (

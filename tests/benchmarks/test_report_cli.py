@@ -11,9 +11,19 @@ from benchmarks import cli
 def _tiny_run(d):
     d.mkdir(parents=True)
     (d / "manifest.json").write_text(json.dumps({"config": {"agents": ["a"], "scenarios": ["s"]}}))
-    lines = [json.dumps({"agent": "a", "scenario": "s", "seed": k, "wall_time_s": 0.1,
-                         "steps": 1, "metrics": {"rms_pos_err_m": 0.1 + k}})
-             for k in range(2)]  # fmt: skip
+    lines = [
+        json.dumps(
+            {
+                "agent": "a",
+                "scenario": "s",
+                "seed": k,
+                "wall_time_s": 0.1,
+                "steps": 1,
+                "metrics": {"rms_pos_err_m": 0.1 + k},
+            }
+        )
+        for k in range(2)
+    ]
     (d / "episodes.jsonl").write_text("\n".join(lines) + "\n")
     return d
 
