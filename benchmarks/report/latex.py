@@ -15,8 +15,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from benchmarks.report.overall import Improvement, improvement_text
-from benchmarks.report.stats import Overall
-from benchmarks.report.style import long_label, lower_is_better, short_label, unit_text
+from benchmarks.report.stats import Aggregate, Overall
+from benchmarks.report.style import (
+    ci_text,
+    decimals,
+    long_label,
+    lower_is_better,
+    short_label,
+    unit_text,
+)
 
 LATEX_METRICS: tuple[str, ...] = (
     "rms_pos_err_m",
@@ -160,8 +167,6 @@ def _table(caption: str, label: str, body: list[str]) -> list[str]:
 def _fmt_cells(
     values: dict[str, tuple[float, float, float, str]],
 ) -> dict[str, tuple[float, str, str]]:
-    from benchmarks.report.tables import ci_text, decimals
-
     d = decimals([v[0] for v in values.values()])
     out = {}
     for a, (mean, lo, hi, note) in values.items():
@@ -180,7 +185,7 @@ def _words(metrics: Sequence[str]) -> str:
 
 
 def latex_tables(
-    aggs: Sequence[object],
+    aggs: Sequence[Aggregate],
     overall: Sequence[Overall],
     improvement: Sequence[Improvement],
     metrics: Sequence[str],
@@ -200,11 +205,9 @@ def latex_tables(
     Raises:
         ValueError: ``width_pt`` is not positive.
     """
-    from benchmarks.report.tables import Aggregate
-
     if not width_pt > 0:
         raise ValueError(f"width_pt must be > 0, got {width_pt!r}")
-    cells = [g for g in aggs if isinstance(g, Aggregate)]
+    cells = list(aggs)
     shown = [m for m in LATEX_METRICS if m in metrics and any(g.metric == m for g in cells)]
     agents = list(dict.fromkeys(g.agent for g in cells))
     scenarios = list(dict.fromkeys(g.scenario for g in cells))

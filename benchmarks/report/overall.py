@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from benchmarks.report.stats import N_BOOT, Overall, cell_rng, overall, probability_of_improvement
-from benchmarks.report.style import long_label, lower_is_better
+from benchmarks.report.style import decimals, long_label, lower_is_better
 from benchmarks.results import EpisodeRecord
 
 Improvement = tuple[str, str, float, float, float]
@@ -79,15 +79,10 @@ def improvement_pairs(
     return out
 
 
-def _dec(values: Sequence[float]) -> int:
-    top = max((abs(v) for v in values if math.isfinite(v)), default=0.0)
-    return 2 if top == 0.0 else int(min(6, max(0, 2 - math.floor(math.log10(top)))))
-
-
 def overall_rows(overall_: Sequence[Overall], metric: str) -> list[list[str]]:
     """Rows ``[agent, mean, mean CI, IQM, IQM CI, scenarios, episodes]`` as text."""
     sel = [o for o in overall_ if o.metric == metric]
-    d = _dec([o.mean for o in sel] + [o.iqm for o in sel])
+    d = decimals([o.mean for o in sel] + [o.iqm for o in sel])
     rows = []
     for o in sel:
         ci = f"[{o.note}]" if o.note else f"[{o.mean_low:.{d}f}, {o.mean_high:.{d}f}]"

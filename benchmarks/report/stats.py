@@ -148,6 +148,26 @@ def cell_rng(seed: int, *names: str) -> np.random.Generator:
     return np.random.default_rng([seed, *(zlib.crc32(s.encode()) for s in names)])
 
 
+@dataclass(frozen=True)
+class Aggregate:
+    """Statistics of one metric of one (agent, scenario) cell over its seeds.
+
+    ``note`` is ``"n=1"`` or ``"identical seeds"`` when the cell has no interval (then
+    ``ci_low == ci_high == mean``), else ``""``.
+    """
+
+    agent: str
+    scenario: str
+    metric: str
+    n: int
+    mean: float
+    std: float
+    iqm: float
+    ci_low: float
+    ci_high: float
+    note: str = ""
+
+
 # ------------------------------------------------------------------ over scenarios
 
 

@@ -11,6 +11,7 @@ figure and every report.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -153,3 +154,14 @@ def agent_dashes(agents: Sequence[str]) -> dict[str, Any]:
 
     order = list(AGENTS) + [a for a in agents if a not in AGENTS]
     return {a: DASHES[order.index(a) % len(DASHES)] for a in agents}
+
+
+def decimals(values: Sequence[float]) -> int:
+    """Decimals showing 3 significant digits of the largest magnitude (0 to 6)."""
+    top = max((abs(v) for v in values if math.isfinite(v)), default=0.0)
+    return 2 if top == 0.0 else int(min(6, max(0, 2 - math.floor(math.log10(top)))))
+
+
+def ci_text(mean: float, low: float, high: float, note: str, d: int) -> tuple[str, str]:
+    """``("0.012", "[0.010, 0.014]")``, or the note in brackets when there is no interval."""
+    return f"{mean:.{d}f}", f"[{note}]" if note else f"[{low:.{d}f}, {high:.{d}f}]"

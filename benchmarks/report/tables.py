@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,8 +21,16 @@ import numpy as np
 
 from annav_gym.metrics import METRIC_INFO
 from benchmarks.report.overall import format_overall, markdown_overall, samples
-from benchmarks.report.stats import N_BOOT, Overall, bootstrap_ci, cell_rng, interval, iqm
-from benchmarks.report.style import long_label, lower_is_better, unit
+from benchmarks.report.stats import (
+    N_BOOT,
+    Aggregate,
+    Overall,
+    bootstrap_ci,
+    cell_rng,
+    interval,
+    iqm,
+)
+from benchmarks.report.style import ci_text, decimals, long_label, lower_is_better, unit
 from benchmarks.results import EpisodeRecord
 
 MAIN_METRICS: tuple[str, ...] = (
@@ -57,26 +64,6 @@ MAX_WIDTH = 120
 """Width budget of :func:`format_table`; wider tables are split into agent column groups."""
 CONVENTION = "mean over seeds [95% bootstrap CI]"
 """How a cell reads, in every table."""
-
-
-@dataclass(frozen=True)
-class Aggregate:
-    """Statistics of one metric of one (agent, scenario) cell over its seeds.
-
-    ``note`` is ``"n=1"`` or ``"identical seeds"`` when the cell has no interval (then
-    ``ci_low == ci_high == mean``), else ``""``.
-    """
-
-    agent: str
-    scenario: str
-    metric: str
-    n: int
-    mean: float
-    std: float
-    iqm: float
-    ci_low: float
-    ci_high: float
-    note: str = ""
 
 
 def metric_order(records: Sequence[EpisodeRecord]) -> list[str]:
@@ -125,17 +112,6 @@ def aggregate(
 
 
 # ---------------------------------------------------------------- number format
-
-
-def decimals(values: Sequence[float]) -> int:
-    """Decimals showing 3 significant digits of the largest magnitude (0 to 6)."""
-    top = max((abs(v) for v in values if math.isfinite(v)), default=0.0)
-    return 2 if top == 0.0 else int(min(6, max(0, 2 - math.floor(math.log10(top)))))
-
-
-def ci_text(mean: float, low: float, high: float, note: str, d: int) -> tuple[str, str]:
-    """``("0.012", "[0.010, 0.014]")``, or the note in brackets when there is no interval."""
-    return f"{mean:.{d}f}", f"[{note}]" if note else f"[{low:.{d}f}, {high:.{d}f}]"
 
 
 @dataclass(frozen=True)
