@@ -14,7 +14,7 @@ from pathlib import Path
 
 from benchmarks.report.overall import Improvement, improvement_text, overall_rows
 from benchmarks.report.stats import Overall
-from benchmarks.report.style import long_label, lower_is_better
+from benchmarks.report.style import long_label, lower_is_better, sentence
 from benchmarks.report.tables import CONVENTION, MAIN_METRICS, Aggregate, grid, title
 from benchmarks.results import RunDir
 
@@ -96,8 +96,8 @@ def _metric_table(aggs: Sequence[Aggregate], metric: str) -> list[str]:
                 cells.append(_td(m, c.mean, a in best, ci))
         rows.append("<tr>" + "".join(cells) + "</tr>")
     return [
-        f"<h3>{_e(long_label(metric))}</h3>",
-        *_table(["scenario", *g.agents], rows, f"{title(metric)}. {CONVENTION}."),
+        f"<h3>{_e(sentence(long_label(metric)))}</h3>",
+        *_table(["scenario", *g.agents], rows, f"{title(metric)}. {sentence(CONVENTION)}."),
     ]
 
 

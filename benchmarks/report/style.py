@@ -163,5 +163,14 @@ def decimals(values: Sequence[float]) -> int:
 
 
 def ci_text(mean: float, low: float, high: float, note: str, d: int) -> tuple[str, str]:
-    """``("0.012", "[0.010, 0.014]")``, or the note in brackets when there is no interval."""
-    return f"{mean:.{d}f}", f"[{note}]" if note else f"[{low:.{d}f}, {high:.{d}f}]"
+    """``("0.012", "[0.010, 0.014]")``, or the note in brackets when there is no interval.
+
+    An interval that would print as one number (``[0.0022, 0.0022]``) gets up to three more
+    decimals, so a printed interval never looks zero-width unless it is.
+    """
+    if note:
+        return f"{mean:.{d}f}", f"[{note}]"
+    e = d
+    while e < d + 3 and f"{low:.{e}f}" == f"{high:.{e}f}" and low != high:
+        e += 1
+    return f"{mean:.{d}f}", f"[{low:.{e}f}, {high:.{e}f}]"

@@ -30,7 +30,14 @@ from benchmarks.report.stats import (
     interval,
     iqm,
 )
-from benchmarks.report.style import ci_text, decimals, long_label, lower_is_better, unit
+from benchmarks.report.style import (
+    ci_text,
+    decimals,
+    long_label,
+    lower_is_better,
+    sentence,
+    unit,
+)
 from benchmarks.results import EpisodeRecord
 
 MAIN_METRICS: tuple[str, ...] = (
@@ -167,7 +174,7 @@ def title(metric: str) -> str:
     info = METRIC_INFO.get(metric)
     better = "lower" if lower_is_better(metric) else "higher"
     desc = f": {info.description}" if info else ""
-    return f"{long_label(metric)} ({metric}){desc}; {better} is better"
+    return f"{sentence(long_label(metric))} ({metric}){desc}; {better} is better"
 
 
 def _rows(
@@ -276,7 +283,7 @@ def markdown_table(g: Grid, overall: Sequence[Overall] = ()) -> list[str]:
     ov = {o.agent: o for o in overall if o.metric == g.metric}
     rows, total = _rows(g, ov, lambda m, ci: f"{m} {ci}", lambda t: f"**{t}**", "–")
     lines = [
-        f"### {long_label(g.metric)}",
+        f"### {sentence(long_label(g.metric))}",
         "",
         f"{title(g.metric)}. {CONVENTION}; best per "
         "row in bold; last row: mean over scenarios [95% stratified bootstrap CI].",

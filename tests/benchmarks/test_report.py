@@ -225,11 +225,11 @@ def test_write_tables_csv_markdown_latex(records, tmp_path):
     rms = _md_table(md, "RMS position error")
     assert f"| nominal-circle | **0.0120 [{c.ci_low:.4f}, {c.ci_high:.4f}]** | 0.0330 [" in rms
     assert "*mean over scenarios*" not in rms  # no aggregates given: no row
-    succ = _md_table(md, "success rate")
+    succ = _md_table(md, "Success rate")
     assert "| payload-step | **1.00 [identical seeds]** | 0.67 [" in succ  # higher is better
     assert "| nominal-circle | **1.00 [identical seeds]** | **1.00 [identical seeds]** |" in succ
-    assert "### feedback share" not in md  # not a main metric
-    assert "### settling time" not in md  # main metric without data
+    assert "### Feedback share" not in md  # not a main metric
+    assert "### Settling time" not in md  # main metric without data
 
     tex = paths[3].read_text()
     assert tex.count(r"\begin{table}") == 2  # one per scenario (no aggregates given)
@@ -270,7 +270,7 @@ def test_report_end_to_end_and_byte_identical(run_dir, tmp_path):
     with pytest.warns(UserWarning):
         text = report.report(run_dir)
     out = run_dir / "report"
-    assert "(rms_pos_err_m)" in text and "success rate (success)" in text
+    assert "(rms_pos_err_m)" in text and "Success rate (success)" in text
     assert "Over scenarios: RMS position error [m]" in text
     assert "paper  vs  imc_pid" in text  # probability of improvement
     assert (out / "summary.txt").read_text() == text + "\n"

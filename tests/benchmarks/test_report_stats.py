@@ -107,3 +107,12 @@ def test_aggregate_overall_and_pairs_from_records():
     assert ov.improvement_text(("a", "b", 1.0, 1.0, 1.0)) == "1.00 [no overlap]"
     assert ov.improvement_text(("a", "b", 0.5, 0.5, 0.5)) == "0.50 [n=1 or identical seeds]"
     assert ov.improvement_text(("a", "b", 0.62, 0.4, 0.8)) == "0.62 [0.40, 0.80]"
+
+
+def test_ci_text_never_prints_a_nonzero_interval_as_one_number():
+    from benchmarks.report import style
+
+    assert style.ci_text(0.00221, 0.00220, 0.00222, "", 4) == ("0.0022", "[0.00220, 0.00222]")
+    assert style.ci_text(0.5, 0.4, 0.6, "", 2) == ("0.50", "[0.40, 0.60]")
+    assert style.ci_text(1.0, 1.0, 1.0, "identical seeds", 2) == ("1.00", "[identical seeds]")
+    assert style.ci_text(2.0, 2.0, 2.0 + 1e-12, "", 2)[1] == "[2.00000, 2.00000]"  # capped: +3
