@@ -305,8 +305,8 @@ def article(figures: Sequence[str], wide: Sequence[str] = ()) -> str:
 
     A preview of how the tables and figures sit in a paper: compile it in the report
     directory with ``pdflatex article.tex``. One-column figures (3.5 in) appear at print
-    size; the two-column figures in ``wide`` (7.16 in, for ``figure*``) are scaled to the
-    text width.
+    size; the two-column figures in ``wide`` (7.16 in, for ``figure*``), wider than the text,
+    are turned by 90 degrees on pages of their own, also at print size.
 
     Args:
         figures: PDF file names in the report directory, in order.
@@ -331,15 +331,12 @@ def article(figures: Sequence[str], wide: Sequence[str] = ()) -> str:
         r"\clearpage",
     ]
     for k, name in enumerate(figures):
-        width = r"[width=\textwidth]" if name in wide else ""
-        caption = figure_caption(name)
-        lines += [
-            r"\begin{figure}[htbp]",
-            r"\centering",
-            f"\\includegraphics{width}{{{name}}}",
-            f"\\caption{{{caption}}}",
-            r"\end{figure}",
-        ]
+        body = [f"\\includegraphics{{{name}}}", f"\\caption{{{figure_caption(name)}}}"]
+        if name in wide:  # 7.16 in is wider than the text: turned with its caption
+            body = [r"\rotatebox{90}{\begin{minipage}{\textheight}\centering", *body,
+                    r"\end{minipage}}"]  # fmt: skip
+        where = "[p]" if name in wide else "[htbp]"
+        lines += [f"\\begin{{figure}}{where}", r"\centering", *body, r"\end{figure}"]
         if k % 6 == 5:
             lines.append(r"\clearpage")
     return "\n".join([*lines, r"\end{document}", ""])

@@ -34,7 +34,7 @@ SCORE_METRICS: tuple[str, ...] = (
 """Metrics with a per-scenario score figure (mean over seeds, 95 % CI, one mark per agent)."""
 HEADLINE = "rms_pos_err_m"
 """Metric of the aggregate and performance-profile figures."""
-EVENT_STYLE = {"push": ":", "parameter change": "--"}
+EVENT_STYLE: dict[str, Any] = {"push": "-", "parameter change": (0, (8, 3))}
 """Line style of each kind of event marker."""
 
 
@@ -42,7 +42,27 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name)
 
 
+def fit_titles(fig: Any) -> None:
+    """Wrap the titles that would run past the figure's edges onto 2, 3 or 4 lines."""
+    import textwrap
+
+    def outside(t: Any) -> bool:
+        box = t.get_window_extent()
+        return bool(box.x0 < 0 or box.x1 > fig.bbox.width)
+
+    fig.draw_without_rendering()
+    texts = [ax.title for ax in fig.axes] + ([fig._suptitle] if fig._suptitle else [])
+    for t in texts:
+        text = t.get_text()
+        for lines in range(2, 5):
+            if not text or not outside(t):
+                break
+            t.set_text(textwrap.fill(text, width=-(-len(text) // lines) + 2))
+            fig.draw_without_rendering()
+
+
 def _save(fig: Any, out_dir: Path, stem: str) -> list[Path]:
+    fit_titles(fig)
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.pdf"]
     fig.savefig(paths[0], dpi=200, metadata={"Software": None})
     fig.savefig(paths[1], metadata={"CreationDate": None, "Creator": None, "Producer": None})
@@ -103,16 +123,15 @@ def _plain_log(ax: Any, which: str) -> None:
 
 
 def _legend(fig: Any, ax: Any, n: int) -> None:
+    """A legend below the axes, in as many columns as its labels fit across the figure."""
     handles, labels = ax.get_legend_handles_labels()
-    if handles:
-        fig.legend(
-            handles,
-            labels,
-            loc="outside lower center",
-            ncols=min(4, n),
-            handlelength=2.0,
-            columnspacing=1.0,
-        )
+    if not handles:
+        return
+    width_pt = 72.0 * fig.get_figwidth()
+    per_col = 0.6 * style.RC["legend.fontsize"] * max(len(s) for s in labels) + 30.0
+    ncols = max(1, min(n, 4, int(width_pt // per_col)))
+    fig.legend(handles, labels, loc="outside lower center", ncols=ncols, handlelength=2.0,
+               columnspacing=1.0)  # fmt: skip
 
 
 def _scenario_figures(
@@ -155,7 +174,7 @@ def _scenario_figures(
         ax.axvline(
             t_ev,
             color=style.REFERENCE_COLOR,
-            ls=EVENT_STYLE.get(kind, ":"),
+            ls=EVENT_STYLE.get(kind, "-"),
             lw=0.9,
             label=None if kind in seen else kind,
             zorder=0,
@@ -165,7 +184,7 @@ def _scenario_figures(
     ax.set(
         xlabel="time [s]",
         ylabel="position error [m]",
-        title=f"Position error, {words.lower()} (median of {n} seeds, band: range)",
+        title=f"Position error, {words.lower()} (median of {n} seeds)",
     )
     ax.grid(alpha=0.3, which="major")
     _legend(fig, ax, len(per_agent) + len(seen))
@@ -256,7 +275,7 @@ def _overall(
         ax.set_xlabel(style.long_label(metric))
     axes[0].set_yticks(y, shown)
     fig.suptitle(
-        f"{style.sentence(style.long_label(metric, False))}, all scenarios (95 % stratified CI)"
+        f"{style.sentence(style.long_label(metric, False))}, all scenarios, 95 % stratified CI"
     )
     return _save(fig, out_dir, f"overall_{metric}")
 
@@ -286,6 +305,7 @@ def _profile(
     taus = np.geomspace(lo / 1.2, hi * 1.2, 400) if log else np.linspace(lo, hi, 400)
     fig = Figure(figsize=(style.ONE_COLUMN_IN, 2.8), layout="constrained")
     ax = fig.add_subplot()
+    sizes = {v.size for v in pooled.values()}
     for a, v in pooled.items():
         ax.step(
             taus,
@@ -294,13 +314,13 @@ def _profile(
             color=colors[a],
             ls=dashes[a],
             lw=1.0,
-            label=f"{a} ({v.size} episodes)",
+            label=a if len(sizes) == 1 else f"{a} (n={v.size})",
         )
     if log:
         _plain_log(ax, "x")
     ax.set(
         xlabel=f"threshold {style.long_label(metric)}",
-        ylabel="fraction of episodes",
+        ylabel="fraction of episodes" if len(sizes) > 1 else f"fraction of {sizes.pop()} episodes",
         title=f"Performance profile: episodes with {style.long_label(metric, False)} <= threshold",
         ylim=(-0.02, 1.02),
     )

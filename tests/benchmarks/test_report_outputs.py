@@ -319,3 +319,19 @@ def test_no_zero_width_interval_anywhere_for_identical_seeds(tmp_path):
         body = (run / "report" / name).read_text()
         assert not re.search(r"\[(\d+\.\d+), \1\]", body), name
     assert stats.interval(np.ones(3)) == "identical seeds"
+
+
+def test_long_titles_are_wrapped_inside_the_figure():
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(style.ONE_COLUMN_IN, 2.5), layout="constrained")
+    ax = fig.add_subplot()
+    ax.set_title("position error on a scenario with a very long name " * 2)
+    short = fig.add_subplot(212)
+    short.set_title("short")
+    plots.fit_titles(fig)
+    fig.draw_without_rendering()
+    for t in (ax.title, short.title):
+        box = t.get_window_extent()
+        assert 0 <= box.x0 and box.x1 <= fig.bbox.width
+    assert "\n" in ax.title.get_text() and short.title.get_text() == "short"
