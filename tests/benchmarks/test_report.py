@@ -240,6 +240,7 @@ def test_write_tables_csv_markdown_latex(records, tmp_path):
     assert r"\textbf{0.0120}" in tex and f"[{c.ci_low:.4f}, {c.ci_high:.4f}]" in tex
 
 
+@pytest.mark.slow
 def test_make_plots_writes_files_and_skips_missing_series(run_dir, records, tmp_path):
     import matplotlib.pyplot as plt
 

@@ -248,6 +248,9 @@ def test_html_page_is_self_contained(tmp_path):
     assert not re.search(r"""(src|href)=["'](?!data:)""", page)  # nothing fetched
     assert page.count('<table class="sortable">') >= 3
     assert "identical seeds" in page  # success 1.0 everywhere
+    report.report(run, tmp_path / "again", plots=False, html=True)
+    again = (tmp_path / "again" / "report.html").read_text()
+    assert again == page  # deterministic
 
 
 def _chromium() -> str | None:
