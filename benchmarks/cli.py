@@ -14,8 +14,6 @@ from pathlib import Path
 
 from annav_gym import __version__
 
-_Progress = Callable[[str], None] | None
-
 QUICK_SCENARIOS = ("nominal-circle", "nominal-figure-eight", "payload-x2")
 QUICK_STEPS = 500
 DEFAULT_SEEDS = "0-4"
@@ -127,13 +125,17 @@ def _run(args: argparse.Namespace) -> int:
         f"{ran} episodes run in {time.perf_counter() - t0:.1f} s; results in {out}", file=sys.stderr
     )
     text = report.report(
-        out,
-        plots=not args.no_plots,
-        html=not args.no_html,
-        progress=_progress(not args.no_progress),
+        out, plots=not args.no_plots, html=not args.no_html, progress=_progress(args)
     )
     print(text)
     return 0
+
+
+def _progress(args: argparse.Namespace) -> Callable[[str], None] | None:
+    """Prints the report's progress lines to stderr, unless ``--no-progress``."""
+    if args.no_progress:
+        return None
+    return lambda line: print(line, file=sys.stderr, flush=True)
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -147,7 +149,7 @@ def _report(args: argparse.Namespace) -> int:
         plots=not args.no_plots,
         metric=args.metric,
         html=args.html,
-        progress=_progress(not args.no_progress),
+        progress=_progress(args),
     )
     print(text)
     return 0
@@ -197,25 +199,9 @@ def _perf(args: argparse.Namespace) -> int:
     return suite.main(args.suites)
 
 
-class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows every default, except flags (off) and ``None`` (the help says what happens)."""
-
-    def _get_help_string(self, action: argparse.Action) -> str | None:
-        if action.default is None or action.default is False:
-            return action.help
-        return super()._get_help_string(action)
-
-
-def _progress(enabled: bool) -> _Progress:
-    """A progress printer to stderr (or ``None``)."""
-    if not enabled:
-        return None
-    return lambda line: print(line, file=sys.stderr, flush=True)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``annav-bench``."""
-    fmt = _DefaultsFormatter
+    fmt = argparse.ArgumentDefaultsHelpFormatter
     parser = argparse.ArgumentParser(
         prog="annav-bench",
         description="Benchmark adaptive and learned controllers on annav-gym tracking tasks.",
@@ -225,7 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("list", help="list scenarios and agents", formatter_class=fmt)
-    p.add_argument("--suite", default="v1", help="scenario suite version")
+    p.add_argument("--suite", default="v1")
     p.set_defaults(func=_list)
 
     p = sub.add_parser(
@@ -234,18 +220,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--agents", nargs="*", help="agent names (default: all default agents)")
     p.add_argument("--scenarios", nargs="*", help="scenario names (default: the whole suite)")
     p.add_argument("--tags", nargs="*", help="select scenarios by tag (e.g. perturbed)")
-    p.add_argument("--suite", default="v1", help="scenario suite version")
+    p.add_argument("--suite", default="v1", help="scenario suite version (default v1)")
     p.add_argument(
         "--seeds",
         type=parse_seeds,
         default=None,
-        help=f"episode seeds, e.g. 0-4 or 1,5,9 (default: {DEFAULT_SEEDS}; --quick: 0)",
+        help=f"episode seeds, e.g. 0-4 or 1,5,9 (default {DEFAULT_SEEDS})",
     )
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument(
         "--out",
-        help=f"run directory (default: {DEFAULT_OUT}; --quick: results/quick); an existing "
-        "one is resumed",
+        help="run directory (default results/default or results/quick); an existing one is resumed",
     )
     p.add_argument(
         "--quick",
@@ -257,8 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="delete the run in --out first (only a run directory: one with its manifest)",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar, no progress lines")
-    p.add_argument("--no-plots", action="store_true", help="tables only, no figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-plots", action="store_true", help="tables only")
     p.add_argument("--no-html", action="store_true", help="no report.html")
     p.add_argument(
         "--vectorized",
@@ -272,16 +257,10 @@ def build_parser() -> argparse.ArgumentParser:
         "report", help="re-render tables and plots from a run directory", formatter_class=fmt
     )
     p.add_argument("run_dir", nargs="?", default=DEFAULT_OUT, help="run directory")
-    p.add_argument("--out", help="report directory (default: RUN_DIR/report)")
-    p.add_argument(
-        "--metric",
-        default="rms_pos_err_m",
-        help="headline metric: the printed table, the aggregate and the improvement table",
-    )
-    p.add_argument("--no-plots", action="store_true", help="tables only, no figures")
-    p.add_argument(
-        "--html", action="store_true", help="also write report.html (tables and figures)"
-    )
+    p.add_argument("--out", help="report directory (default RUN_DIR/report)")
+    p.add_argument("--metric", default="rms_pos_err_m", help="metric of the printed table")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--html", action="store_true", help="also write report.html")
     p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=_report)
 
@@ -295,9 +274,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "train", help="train an SB3 policy on annav/TrackingRandom-v0", formatter_class=fmt
     )
-    p.add_argument("--algo", choices=["ppo", "sac", "td3"], default="ppo", help="algorithm")
+    p.add_argument("--algo", choices=["ppo", "sac", "td3"], default="ppo")
     p.add_argument("--steps", type=int, default=None, help="env steps (default: the YAML's)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the env, the policy and SB3")
+    p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--residual", action="store_true", help="learn a correction on top of the paper agent"
     )
@@ -327,7 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="torch threads while learning (default: TrainConfig's, 2)",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_train)
 
     p = sub.add_parser(
