@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from annav_gym import __version__
@@ -186,8 +186,18 @@ def _run(args: argparse.Namespace) -> int:
     print(
         f"{ran} episodes run in {time.perf_counter() - t0:.1f} s; results in {out}", file=sys.stderr
     )
-    print(report.report(out, plots=not args.no_plots))
+    text = report.report(
+        out, plots=not args.no_plots, html=not args.no_html, progress=_progress(args)
+    )
+    print(text)
     return 0
+
+
+def _progress(args: argparse.Namespace) -> Callable[[str], None] | None:
+    """Prints the report's progress lines to stderr, unless ``--no-progress``."""
+    if args.no_progress:
+        return None
+    return lambda line: print(line, file=sys.stderr, flush=True)
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -195,7 +205,15 @@ def _report(args: argparse.Namespace) -> int:
 
     run_dir = Path(args.run_dir)
     out = _out_dir(args.out, str(run_dir / "report")) if args.out is not None else None
-    print(report.report(run_dir, out, plots=not args.no_plots, metric=args.metric))
+    text = report.report(
+        run_dir,
+        out,
+        plots=not args.no_plots,
+        metric=args.metric,
+        html=args.html,
+        progress=_progress(args),
+    )
+    print(text)
     return 0
 
 
@@ -353,6 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="tables only")
+    p.add_argument("--no-html", action="store_true", help="no report.html")
     p.add_argument(
         "--vectorized",
         action="store_true",
@@ -369,6 +388,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="report directory (default RUN_DIR/report)")
     p.add_argument("--metric", default="rms_pos_err_m", help="metric of the printed table")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--html", action="store_true", help="also write report.html")
+    p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=_report)
 
     p = sub.add_parser(
