@@ -36,11 +36,10 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from annav_gym.envs.config import TrackingConfig
 from annav_gym.params import RobotParams, make_robot
