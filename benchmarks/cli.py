@@ -200,6 +200,26 @@ def _progress(args: argparse.Namespace) -> Callable[[str], None] | None:
     return lambda line: print(line, file=sys.stderr, flush=True)
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from benchmarks import compare, report
+
+    run_dir = Path(args.run_dir)
+    reference = Path(args.reference) if args.reference else compare.REFERENCE
+    records = compare.compare_records(run_dir, reference)
+    out = _out_dir(args.out, str(run_dir / "compare"))
+    print(report.report(run_dir, out, plots=False, metric=args.metric, records=records))
+    print(f"tables beside the reference ({reference}) written to {out}", file=sys.stderr)
+    return 0
+
+
+def _reference(args: argparse.Namespace) -> int:
+    from benchmarks import compare
+
+    dest = compare.ship_reference(Path(args.run_dir), Path(args.dest or compare.REFERENCE))
+    print(f"reference records written to {dest}")
+    return 0
+
+
 def _report(args: argparse.Namespace) -> int:
     from benchmarks import report
 
@@ -380,6 +400,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_backend_arguments(p)
     p.set_defaults(func=_run)
+
+    p = sub.add_parser(
+        "compare",
+        help="your run's tables beside the shipped reference baselines (no rerun)",
+        formatter_class=fmt,
+    )
+    p.add_argument("run_dir", nargs="?", default=DEFAULT_OUT, help="your run directory")
+    p.add_argument("--reference", help="reference run (default: the shipped v2 test split)")
+    p.add_argument("--out", help="output directory (default RUN_DIR/compare)")
+    p.add_argument("--metric", default="rms_pos_err_m", help="metric of the printed table")
+    p.set_defaults(func=_compare)
+
+    p = sub.add_parser(
+        "reference", help="ship a finished run as the reference records", formatter_class=fmt
+    )
+    p.add_argument("run_dir", help="a finished run of every default agent")
+    p.add_argument("--dest", help="destination (default: benchmarks/reference/v2-test)")
+    p.set_defaults(func=_reference)
 
     p = sub.add_parser(
         "report", help="re-render tables and plots from a run directory", formatter_class=fmt

@@ -62,7 +62,9 @@ def load_hyperparams(algo: str, env_id: str = ENV_ID) -> dict[str, Any]:
     if not isinstance(data, dict) or env_id not in data or not isinstance(data[env_id], dict):
         have = sorted(data) if isinstance(data, dict) else []
         raise ValueError(f"{algo}.yml has no entry for {env_id}; it has {have}")
-    return dict(data[env_id])
+    entry = dict(data[env_id])
+    entry.pop("env_wrapper", None)  # rl-zoo3's action rescaling; the training adapter rescales
+    return entry
 
 
 def parse_policy_kwargs(value: Any) -> dict[str, Any]:

@@ -43,7 +43,8 @@ def make_plots(run_dir: Path, out_dir: Path, records: list[EpisodeRecord] | None
 
 def report(run_dir: Path, out_dir: Path | None = None, plots: bool = True,
            metric: str = "rms_pos_err_m", html: bool = False,
-           progress: Progress | None = None) -> str:  # fmt: skip
+           progress: Progress | None = None,
+           records: list[EpisodeRecord] | None = None) -> str:  # fmt: skip
     """Load, aggregate, write the tables (and figures, and the HTML page); return the text.
 
     Args:
@@ -54,13 +55,15 @@ def report(run_dir: Path, out_dir: Path | None = None, plots: bool = True,
             the aggregate over scenarios and the probability of improvement.
         html: Also write ``report.html``.
         progress: Called with a line per step (statistics, each figure, the page).
+        records: The records to report (default: those of ``run_dir``; ``compare``
+            passes the run's beside the reference's).
 
     Raises:
         ValueError: No results in ``run_dir``, an unknown ``metric``, or ``out_dir`` is a file.
     """
     run_dir = Path(run_dir)
     say = progress or (lambda _: None)
-    records = load_results(run_dir)
+    records = load_results(run_dir) if records is None else records
     say(f"report: statistics of {len(records)} episodes")
     aggs = aggregate(records)
     check_metric(aggs, metric)
