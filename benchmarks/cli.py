@@ -19,6 +19,10 @@ QUICK_STEPS = 500
 DEFAULT_SEEDS = "0-4"
 DEFAULT_OUT = "results/default"
 MAX_SEEDS = 100_000
+ROBUST_SEEDS = "0-4"
+ROBUST_STEPS = 1000
+ROBUST_QUICK_AGENTS = ("paper", "pid", "ideal")
+ROBUST_QUICK_STEPS = 250
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -175,6 +179,44 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robustness(args: argparse.Namespace) -> int:
+    from benchmarks.registry import default_agents
+    from benchmarks.results import RunDir
+    from benchmarks.robustness.axes import select_axes
+    from benchmarks.robustness.report import markdown, write_report
+    from benchmarks.robustness.sweep import SweepConfig, run_sweep
+
+    agents = _names(args.agents, "--agents") or (
+        list(ROBUST_QUICK_AGENTS) if args.quick else default_agents()
+    )
+    axes = select_axes(_names(args.axes, "--axes"))
+    seeds = (
+        args.seeds if args.seeds is not None else parse_seeds("0" if args.quick else ROBUST_SEEDS)
+    )
+    steps = (
+        args.steps
+        if args.steps is not None
+        else (ROBUST_QUICK_STEPS if args.quick else ROBUST_STEPS)
+    )
+    cfg = SweepConfig(tuple(agents), tuple(axes), tuple(seeds), steps, args.fail_rms)
+    out = _out_dir(args.out, "results/robustness-quick" if args.quick else "results/robustness")
+    if args.fresh:
+        RunDir(out).remove()  # only a run directory, only what a run writes
+    t0 = time.perf_counter()
+    try:
+        result = run_sweep(cfg, out, workers=args.workers, progress=not args.no_progress,
+                           argv=["annav-bench", *(args.argv or [])])  # fmt: skip
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: finished episodes are in {out}; rerun the same command to "
+              "resume", file=sys.stderr)  # fmt: skip
+        return 130
+    print(f"{result.ran} episodes run in {time.perf_counter() - t0:.1f} s "
+          f"({len(result.records)} recorded); results in {out}", file=sys.stderr)  # fmt: skip
+    write_report(result, out / "report", plots=not args.no_plots)
+    print(markdown(result))
+    return 0
+
+
 def _perf(args: argparse.Namespace) -> int:
     from benchmarks.perf import suite
 
@@ -287,6 +329,45 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_train)
+
+    p = sub.add_parser(
+        "robustness",
+        help="per agent and perturbation axis: the largest magnitude survived (bisection)",
+        formatter_class=fmt,
+    )
+    p.add_argument("--agents", nargs="*", help="agent names (default: all default agents)")
+    p.add_argument(
+        "--axes",
+        nargs="*",
+        help="payload, motor-wear, friction, push, sensor-noise, delay, payload-jump (default all)",
+    )
+    p.add_argument(
+        "--seeds", type=parse_seeds, default=None, help=f"seeds (default {ROBUST_SEEDS})"
+    )
+    p.add_argument(
+        "--steps", type=int, default=None, help=f"episode length (default {ROBUST_STEPS})"
+    )
+    p.add_argument(
+        "--fail-rms",
+        type=float,
+        default=0.2,
+        help="RMS position error [m] above which an episode fails (also: lost, collided)",
+    )
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument(
+        "--out",
+        help="run directory (default results/robustness or results/robustness-quick); "
+        "an existing one is resumed",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"smoke run: {', '.join(ROBUST_QUICK_AGENTS)}, seed 0, {ROBUST_QUICK_STEPS} steps",
+    )
+    p.add_argument("--fresh", action="store_true", help="delete the run in --out first")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-plots", action="store_true", help="tables only")
+    p.set_defaults(func=_robustness)
 
     p = sub.add_parser(
         "perf", help="measure env/agent steps per second against peers", formatter_class=fmt
