@@ -216,7 +216,7 @@ def default_axes(per_doubling: int = 4) -> dict[str, Axis]:
     """
     k = per_doubling
     axes = (
-        Axis("payload", "kg", "payload [kg]", log_ladder(2.0, 100.0, k), _payload),
+        Axis("payload", "kg", "payload [kg]", log_ladder(4.0, 1000.0, k), _payload),
         Axis("motor-wear", "-", "motor wear (Kt x (1-m), R x (1+1.5m))",
              linear_ladder(0.05, 0.95), _wear),
         Axis("friction", "-", "friction loss (mu x (1-m))", linear_ladder(0.05, 0.95),
@@ -226,7 +226,7 @@ def default_axes(per_doubling: int = 4) -> dict[str, Axis]:
              log_ladder(0.5, 100.0, k), _noise),
         Axis("delay", "steps", "actuation delay [steps of 20 ms]", linear_ladder(1.0, 50.0),
              _delay),
-        Axis("payload-jump", "kg", "payload jump at T/2 [kg]", log_ladder(2.0, 100.0, k),
+        Axis("payload-jump", "kg", "payload jump at T/2 [kg]", log_ladder(4.0, 1000.0, k),
              _jump),
     )  # fmt: skip
     return {a.name: a for a in axes}

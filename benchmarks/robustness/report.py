@@ -78,7 +78,7 @@ class Margin:
 
 
 def _num(x: float) -> str:
-    return f"{x:.3g}"
+    return f"{x:.4g}"
 
 
 def margins(result: SweepResult) -> list[Margin]:
@@ -169,8 +169,8 @@ def curve(result: SweepResult, agent: str, axis: Axis) -> dict[str, np.ndarray]:
     """One agent's RMS-error curve on one axis (see the module docstring).
 
     Returns:
-        ``magnitude``, ``median``, ``low``, ``high`` (``inf`` where the statistic is a
-        failure) and ``survival`` (share of seeds whose margin reaches the magnitude).
+        ``magnitude`` (the nominal and the bracketing magnitudes), ``median``, ``low``,
+        ``high`` (``inf`` where the statistic is a failure).
     """
     cfg = result.config
     names = grid_names(cfg)[axis.name]
@@ -188,16 +188,27 @@ def curve(result: SweepResult, agent: str, axis: Axis) -> dict[str, np.ndarray]:
         lo, hi = bootstrap_ci(values[:, k], rng, stat=np.median)
         low.append(lo)
         high.append(hi)
-    reach = np.array([[result.searches[(agent, axis.name, s)].margin_index >= i for i in levels]
-                      for s in cfg.seeds])  # fmt: skip
     mags = np.array([axis.ladder.magnitudes[i] for i in levels])
 
     def inf(x: list[float]) -> np.ndarray:
         a = np.array(x)
         return np.where(a > FINITE_BELOW, math.inf, a)
 
-    return {"magnitude": mags, "median": inf(med), "low": inf(low), "high": inf(high),
-            "survival": reach.mean(axis=0)}  # fmt: skip
+    return {"magnitude": mags, "median": inf(med), "low": inf(low), "high": inf(high)}
+
+
+def survival(result: SweepResult, agent: str, axis: Axis) -> tuple[np.ndarray, np.ndarray]:
+    """Every grid magnitude of ``axis`` and the share of seeds whose margin reaches it."""
+    cfg = result.config
+    reach = [[result.searches[(agent, axis.name, s)].margin_index >= i
+              for i in range(axis.ladder.top + 1)] for s in cfg.seeds]  # fmt: skip
+    return np.array(axis.ladder.magnitudes), np.mean(reach, axis=0)
+
+
+def _geometric(axis: Axis) -> bool:
+    """Whether the axis grid is geometric (plotted on a symlog scale)."""
+    steps = np.diff(axis.ladder.magnitudes)
+    return not np.allclose(steps, steps[0])
 
 
 def plot_curves(result: SweepResult, out_dir: Path) -> list[Path]:
@@ -220,16 +231,18 @@ def plot_curves(result: SweepResult, out_dir: Path) -> list[Path]:
             top.fill_between(x, np.minimum(data["low"], 10 * cfg.fail_rms_m),
                              np.minimum(data["high"], 10 * cfg.fail_rms_m), where=ok,
                              color=color, alpha=0.15, lw=0)  # fmt: skip
-            bottom.step(x, data["survival"], where="post", color=color, label=agent)
+            grid_x, share = survival(result, agent, axis)
+            bottom.step(grid_x, share, where="post", color=color, label=agent)
         top.axhline(cfg.fail_rms_m, color="k", ls="--", lw=0.8)
         top.set_yscale("log")
         top.set_ylim(top=2 * cfg.fail_rms_m)
         top.set_title(axis.label, fontsize=8)
         bottom.set_ylim(-0.05, 1.05)
         bottom.set_xlabel(f"magnitude [{axis.unit}]")
-        if axis.ladder.magnitudes[1] * 4 < axis.ladder.magnitudes[-1] / 4 and axis.unit != "steps":
+        if _geometric(axis):
             for a in (top, bottom):
                 a.set_xscale("symlog", linthresh=axis.ladder.magnitudes[1])
+        bottom.set_xlim(0, axis.ladder.magnitudes[-1] * 1.05)
     grid[0][0].set_ylabel("RMS position error [m]\n(median, 95 % CI)")
     grid[1][0].set_ylabel("share of seeds surviving")
     grid[0][0].legend(fontsize=7)

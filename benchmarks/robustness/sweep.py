@@ -41,10 +41,10 @@ from benchmarks.run.worker import run_task
 from benchmarks.scenarios import JITTER, Scenario
 
 FAIL_RMS_M = 0.2
-"""RMS position error above which an episode counts as failed [m]: twice the largest
-nominal RMS of the classical agents over 20 s from the jittered start (about 0.09 m, most
-of it the start transient), so a failure is tracking that is clearly broken, well before
-the 1 m at which the robot is lost."""
+"""RMS position error above which an episode counts as failed [m]. The classical agents'
+nominal RMS over 10 s from the jittered start is up to about 0.12 m (most of it the start
+transient; over 20 s about 0.09 m), the learned policies' about 0.02 m; 0.2 m is tracking
+that is clearly broken, well before the 1 m at which the robot is lost."""
 BASE = TrackingConfig(trajectory="figure_eight", initial_offset_jitter=JITTER)
 """The base environment: the v1 perturbed scenarios' figure-eight from a jittered start."""
 NOMINAL = "robust-nominal"

@@ -20,7 +20,14 @@ from benchmarks.records import EpisodeRecord
 from benchmarks.registry import AGENTS, AgentSpec
 from benchmarks.results import RunDir
 from benchmarks.robustness.axes import select_axes
-from benchmarks.robustness.report import curve, latex, margins, markdown, write_report
+from benchmarks.robustness.report import (
+    curve,
+    latex,
+    margins,
+    markdown,
+    survival,
+    write_report,
+)
 from benchmarks.robustness.search import margin
 from benchmarks.robustness.sweep import NOMINAL, SweepConfig, SweepResult, grid_names, run_sweep
 from benchmarks.scenarios import Scenario
@@ -71,8 +78,8 @@ def test_sweep_finds_the_known_breaking_point(threshold_agent: str, tmp_path: Pa
     again = run_sweep(cfg, tmp_path / "run", workers=2, progress=False)
     assert again.ran == 0 and again.searches == res.searches
     c = curve(res, threshold_agent, axes[0])
-    assert np.all(np.diff(c["survival"]) <= 0)
-    assert np.array_equal(c["survival"], (c["magnitude"] <= THRESHOLD_KG).astype(float))
+    grid, share = survival(res, threshold_agent, axes[0])
+    assert np.array_equal(share, (grid <= THRESHOLD_KG).astype(float))  # monotone
     assert np.isinf(c["median"][c["magnitude"] > THRESHOLD_KG]).all()
     assert np.isfinite(c["median"][c["magnitude"] <= THRESHOLD_KG]).all()
     (m,) = margins(res)
@@ -182,7 +189,7 @@ def test_the_curves_are_monotone_where_the_agent_is() -> None:
             # once a failure, always a failure
             assert not np.any(np.isfinite(c[key][np.argmax(np.isinf(c[key])):])) or \
                 np.isfinite(c[key]).all()  # fmt: skip
-        assert np.all(np.diff(c["survival"]) <= 0)
+        assert np.all(np.diff(survival(res, "pid", res.config.axes[0])[1]) <= 0)
 
 
 def test_report_writes_markdown_csv_latex_and_type42_pdf(tmp_path: Path) -> None:
