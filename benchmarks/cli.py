@@ -184,7 +184,7 @@ def _robustness(args: argparse.Namespace) -> int:
     from benchmarks.results import RunDir
     from benchmarks.robustness.axes import select_axes
     from benchmarks.robustness.report import markdown, write_report
-    from benchmarks.robustness.sweep import SweepConfig, run_sweep
+    from benchmarks.robustness.sweep import SweepConfig, read_sweep, run_sweep
 
     agents = _names(args.agents, "--agents") or (
         list(ROBUST_QUICK_AGENTS) if args.quick else default_agents()
@@ -200,6 +200,11 @@ def _robustness(args: argparse.Namespace) -> int:
     )
     cfg = SweepConfig(tuple(agents), tuple(axes), tuple(seeds), steps, args.fail_rms)
     out = _out_dir(args.out, "results/robustness-quick" if args.quick else "results/robustness")
+    if args.report_only:
+        result = read_sweep(cfg, out)
+        write_report(result, out / "report", plots=not args.no_plots)
+        print(markdown(result))
+        return 0
     if args.fresh:
         RunDir(out).remove()  # only a run directory, only what a run writes
     t0 = time.perf_counter()
@@ -365,6 +370,11 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"smoke run: {', '.join(ROBUST_QUICK_AGENTS)}, seed 0, {ROBUST_QUICK_STEPS} steps",
     )
     p.add_argument("--fresh", action="store_true", help="delete the run in --out first")
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="re-render the report of the finished sweep in --out (the same options); run nothing",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="tables only")
     p.set_defaults(func=_robustness)

@@ -23,6 +23,7 @@ or its RMS position error exceeds :data:`FAIL_RMS_M`.
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 from collections.abc import Mapping, Sequence
@@ -268,6 +269,32 @@ def run_sweep(
             bar.close()
     searches = {c: margin(ladders[c[1]], known(cfg, done, c, names[c[1]])) for c in chains}
     return SweepResult(cfg, dict(done), searches, ran)
+
+
+def read_sweep(cfg: SweepConfig, run_dir: Path) -> SweepResult:
+    """The finished sweep ``cfg`` recorded in ``run_dir``, without running anything.
+
+    For re-rendering a report (also after the code changed: the records are read, not
+    resumed onto).
+
+    Raises:
+        ValueError: Not a run directory, a run of another configuration, or a search that
+            is not finished (rerun the sweep to finish it).
+    """
+    run = RunDir(run_dir)
+    differ = run.read_manifest()["config"] != json.loads(json.dumps(cfg.describe(), default=repr))
+    if differ:
+        raise ValueError(f"{run.path} holds another sweep configuration than the one asked for")
+    records, _ = run.read()
+    names, ladders = grid_names(cfg), {x.name: x.ladder for x in cfg.axes}
+    searches = {}
+    for c in [(a, x.name, s) for a in cfg.agents for x in cfg.axes for s in cfg.seeds]:
+        try:
+            searches[c] = margin(ladders[c[1]], known(cfg, records, c, names[c[1]]))
+        except ValueError as exc:
+            raise ValueError(f"{run.path}: the search {c} is not finished ({exc}); rerun the "
+                             "sweep to finish it") from None  # fmt: skip
+    return SweepResult(cfg, records, searches, 0)
 
 
 def _preload(cfg: SweepConfig) -> None:

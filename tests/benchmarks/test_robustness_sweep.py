@@ -29,7 +29,14 @@ from benchmarks.robustness.report import (
     write_report,
 )
 from benchmarks.robustness.search import margin
-from benchmarks.robustness.sweep import NOMINAL, SweepConfig, SweepResult, grid_names, run_sweep
+from benchmarks.robustness.sweep import (
+    NOMINAL,
+    SweepConfig,
+    SweepResult,
+    grid_names,
+    read_sweep,
+    run_sweep,
+)
 from benchmarks.scenarios import Scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -77,6 +84,10 @@ def test_sweep_finds_the_known_breaking_point(threshold_agent: str, tmp_path: Pa
     assert len(RunDir(tmp_path / "run").read()[0]) == res.ran == len(res.records)
     again = run_sweep(cfg, tmp_path / "run", workers=2, progress=False)
     assert again.ran == 0 and again.searches == res.searches
+    read = read_sweep(cfg, tmp_path / "run")  # the report path: reads, runs nothing
+    assert read.searches == res.searches and read.records == res.records
+    with pytest.raises(ValueError, match="another sweep configuration"):
+        read_sweep(SweepConfig((threshold_agent,), axes, (0,), 150), tmp_path / "run")
     c = curve(res, threshold_agent, axes[0])
     grid, share = survival(res, threshold_agent, axes[0])
     assert np.array_equal(share, (grid <= THRESHOLD_KG).astype(float))  # monotone
