@@ -159,7 +159,8 @@ def latex(result: SweepResult, rows: Sequence[Margin] | None = None) -> str:
         r"\midrule",
     ]
     for agent in cfg.agents:
-        cells = [_tex(by[(agent, a.name)].cell(ge=r"$\geq$")) for a in cfg.axes]
+        cells = [_tex(by[(agent, a.name)].cell(ge="@GE@")).replace("@GE@", r"$\geq$")
+                 for a in cfg.axes]  # fmt: skip
         lines.append(f"{_tex(agent)} & " + " & ".join(cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}", ""]
     return "\n".join(lines)

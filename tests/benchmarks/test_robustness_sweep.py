@@ -228,6 +228,8 @@ def test_median_at_the_axis_maximum_is_marked_as_a_lower_bound() -> None:
     res = _synthetic(rms, np.array([52, 52, 5]))
     (m,) = margins(res)
     assert m.lower_bound and m.cell().startswith(">=50 [")
+    tex = latex(res)
+    assert r"pid & $\geq$50 [" in tex and "textbackslash" not in tex
 
 
 def test_sweep_config_validation(threshold_agent: str) -> None:
