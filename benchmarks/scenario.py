@@ -22,6 +22,8 @@ Q0_A = (0.3, 0.0, math.radians(-5.0))
 """The paper's fig. 6a start offset ``[x m, y m, theta rad]``."""
 Q0_B = (0.0, 0.1, math.radians(-10.0))
 """The paper's fig. 6b start offset."""
+JITTER = (0.1, 0.1, math.radians(10.0))
+"""Start-offset jitter of the jittered scenarios: each seed starts elsewhere [m, m, rad]."""
 
 
 @dataclass(frozen=True)

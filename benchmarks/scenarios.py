@@ -16,10 +16,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from benchmarks.scenario import Q0_A, Q0_B, Scenario
+from benchmarks.scenario import JITTER, Q0_A, Q0_B, Scenario
 from benchmarks.suites import SUITES
 
-__all__ = ["Q0_A", "Q0_B", "Scenario", "all_scenarios", "get", "register", "select"]
+__all__ = ["JITTER", "Q0_A", "Q0_B", "Scenario", "all_scenarios", "get", "register", "select"]
 
 _REGISTRY: dict[str, Scenario] = {}
 _LOADING = True  # while the frozen suites register themselves

@@ -5,7 +5,6 @@ Changing a scenario here would change published numbers: add a new suite instead
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from annav_gym.envs.config import TrackingConfig
@@ -16,10 +15,7 @@ from annav_gym.perturbations import (
     Push,
     SensorNoise,
 )
-from benchmarks.scenario import Q0_A, Q0_B, Scenario
-
-JITTER = (0.1, 0.1, math.radians(10.0))
-"""Start-offset jitter of the non-paper scenarios: each seed starts elsewhere [m, m, rad]."""
+from benchmarks.scenario import JITTER, Q0_A, Q0_B, Scenario
 
 
 def _fig8(

@@ -14,8 +14,6 @@ actuation delay). The headline tables use this split.
 
 from __future__ import annotations
 
-import math
-
 from annav_gym.envs.config import TrackingConfig
 from annav_gym.perturbations import (
     ParameterChange,
@@ -24,10 +22,7 @@ from annav_gym.perturbations import (
     Push,
     SensorNoise,
 )
-from benchmarks.scenario import Q0_A, Scenario
-
-JITTER = (0.1, 0.1, math.radians(10.0))
-"""Start-offset jitter of every v2 scenario: each seed starts elsewhere [m, m, rad]."""
+from benchmarks.scenario import JITTER, Q0_A, Scenario
 
 
 def _s(name: str, description: str, split: str, trajectory: str, kwargs: dict[str, float],
