@@ -517,7 +517,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--torch-threads",
         type=int,
         default=None,
-        help="torch threads while learning (default: TrainConfig's, 2)",
+        help="torch threads while learning (default: TrainConfig's, 1)",
     )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_train)

@@ -56,7 +56,9 @@ class TrainConfig:
         validation_steps: Length of each validation episode (control steps).
         torch_threads: Torch intra-op threads while learning (set at the start, restored
             after each validation). Float results depend on it, so the same seed and the
-            same count give the same weights; 2 is what the shipped models used.
+            same count give the same weights. 1 (what the shipped models used): as fast as
+            2 on a quiet 2-core machine and several times faster beside another busy
+            process (issue #19 measured 35x on 20k PPO steps).
     """
 
     algo: str = "ppo"
@@ -70,7 +72,7 @@ class TrainConfig:
     hyperparams: dict[str, Any] = field(default_factory=dict)
     progress: bool = True
     validation_steps: int = 1500
-    torch_threads: int = 2
+    torch_threads: int = 1
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
