@@ -1,0 +1,260 @@
+"""Nonlinear model-predictive tracking control (CasADi), a baseline for the paper agent.
+
+Every control step the agent solves the NLP of :mod:`agents.mpc_model` (unicycle
+kinematics + first-order motor/velocity dynamics of the *nominal* robot, voltage and rim
+speed limits) in the robot frame of the current step, warm-started from its previous
+solution, and applies the first wheel voltages. It reads only the observation:
+
+* the state: position and heading are zero (robot frame), ``[v, w]`` measured;
+* the reference over the horizon: the reference pose now (``[e_x, e_y, e_theta]`` is the
+  reference in the robot frame) integrated forward with ``v_r + dv_r t`` and
+  ``w_r + dw_r t``, its positions then corrected by the preview points (robot frame,
+  ``preview_dt_s`` apart): the difference between preview and integration is interpolated
+  linearly in time (zero now, held after the last preview point).
+
+**Horizon and weights** (:class:`MPCConfig`): 20 steps of 0.05 s (1 s, the preview's
+reach); ``q_pos = 200 /m^2``, ``q_heading = 2 /rad^2``, ``q_speed = 1 s^2/m^2``,
+``r_volt = 0.05``, ``r_rate = 0.05`` on voltages normalised by ``V_max``, the last knot 5x.
+Position dominates (the benchmark's metric); the heading and speed terms make the
+solution unique on straight segments; the voltage terms keep the command smooth.
+
+**Solver failure** (the solver reports no success, or returns a non-finite value): the
+agent applies the previous plan shifted by the time since it was made while it lasts,
+else the Kanayama law with the static model inverse (a stateless, safe command). Failures
+are counted per robot and episode in :attr:`MPCAgent.solver_failures`; every solve time
+is kept in :attr:`MPCAgent.solve_times_s`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from agents.base import AgentContext, BaseAgent
+from agents.kanayama import KanayamaGains, kanayama_law, saturate_velocity
+from agents.mpc_model import N_INPUT, N_STATE, ModeModel, NLPWeights, build_nlp
+from annav_gym.envs.task import TaskConfig
+
+
+@dataclass(frozen=True)
+class MPCConfig:
+    """Settings of the MPC (see the module docstring for their roles).
+
+    Attributes:
+        horizon: Knots ``N`` (>= 2).
+        step_s: MPC step [s].
+        q_pos: Position error weight [1/m^2].
+        q_heading: Heading error weight [1/rad^2].
+        q_speed: Rim speed error weight [s^2/m^2].
+        r_volt: Weight on ``((U - U_ref) / V_max)^2``.
+        r_rate: Weight on ``((U_k - U_k-1) / V_max)^2``.
+        terminal_scale: Multiplier of the last knot's tracking terms.
+        speed_margin: Rim speed limit as a fraction of the nominal top speed.
+        solver: ``"ipopt"`` (default: warm-started it converges in about 3 iterations,
+            median solve 2.7 ms here) or ``"sqp"`` (sqpmethod + qrqp with the exact
+            Hessian: on this NLP it reached its iteration limit at every step).
+        max_iter: Solver iteration limit.
+        preview_dt_s: Time between the observation's preview points [s] (the env's
+            ``TaskConfig.preview_dt_s``; its default here).
+    """
+
+    horizon: int = 20
+    step_s: float = 0.05
+    q_pos: float = 200.0
+    q_heading: float = 2.0
+    q_speed: float = 1.0
+    r_volt: float = 0.05
+    r_rate: float = 0.05
+    terminal_scale: float = 5.0
+    speed_margin: float = 0.9
+    solver: Literal["sqp", "ipopt"] = "ipopt"
+    max_iter: int = 50
+    preview_dt_s: float = TaskConfig().preview_dt_s
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.horizon, int) and 2 <= self.horizon <= 200):
+            raise ValueError(f"MPCConfig.horizon must be an int in [2, 200], got {self.horizon!r}")
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise ValueError(f"MPCConfig.max_iter must be an int >= 1, got {self.max_iter!r}")
+        for name in ("step_s", "preview_dt_s", "terminal_scale"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"MPCConfig.{name} must be finite and > 0, got {value!r}")
+        for name in ("q_pos", "q_heading", "q_speed", "r_volt", "r_rate"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"MPCConfig.{name} must be finite and >= 0, got {value!r}")
+        if not (0 < self.speed_margin <= 1):
+            raise ValueError(
+                f"MPCConfig.speed_margin must be in (0, 1], got {self.speed_margin!r}"
+            )
+        if self.solver not in ("sqp", "ipopt"):
+            raise ValueError(f"MPCConfig.solver must be 'sqp' or 'ipopt', got {self.solver!r}")
+
+
+def reference_horizon(
+    e: np.ndarray,
+    eta_r: np.ndarray,
+    deta_r: np.ndarray,
+    preview: np.ndarray,
+    times_s: np.ndarray,
+    preview_dt_s: float,
+    substeps: int = 4,
+) -> np.ndarray:
+    """Reference ``[x, y, theta, v, w]`` at ``times_s`` in the robot frame, shape (T, 5).
+
+    Args:
+        e: ``[e_x, e_y, e_theta]``: the reference pose now, robot frame.
+        eta_r: ``[v_r, w_r]`` now.
+        deta_r: ``[dv_r, dw_r]`` now.
+        preview: (P, 2) reference positions at ``(k + 1) preview_dt_s``, robot frame.
+        times_s: Increasing knot times > 0 [s].
+        preview_dt_s: Time between preview points [s].
+        substeps: Trapezoid substeps per knot interval of the position integral.
+    """
+    fine = np.concatenate([[0.0], times_s])
+    t = np.concatenate(
+        [np.linspace(a, b, substeps, endpoint=False) for a, b in zip(fine[:-1], fine[1:])]
+        + [times_s[-1:]]
+    )
+    v = eta_r[0] + deta_r[0] * t
+    w = eta_r[1] + deta_r[1] * t
+    th = e[2] + eta_r[1] * t + 0.5 * deta_r[1] * t**2
+    dt = np.diff(t)
+    vx, vy = v * np.cos(th), v * np.sin(th)
+    x = e[0] + np.concatenate([[0.0], np.cumsum(0.5 * dt * (vx[1:] + vx[:-1]))])
+    y = e[1] + np.concatenate([[0.0], np.cumsum(0.5 * dt * (vy[1:] + vy[:-1]))])
+    idx = substeps * np.arange(1, len(times_s) + 1)
+    out = np.stack([x[idx], y[idx], th[idx], v[idx], w[idx]], axis=1)
+    if len(preview):
+        t_prev = preview_dt_s * np.arange(1, len(preview) + 1)
+        xi = np.interp(t_prev, t, x)
+        yi = np.interp(t_prev, t, y)
+        t_pts = np.concatenate([[0.0], t_prev])
+        out[:, 0] += np.interp(times_s, t_pts, np.concatenate([[0.0], preview[:, 0] - xi]))
+        out[:, 1] += np.interp(times_s, t_pts, np.concatenate([[0.0], preview[:, 1] - yi]))
+    return out
+
+
+class MPCAgent(BaseAgent):
+    """Nonlinear MPC on the nominal model (one NLP per robot and step).
+
+    Args:
+        context: Env metadata (:meth:`AgentContext.from_env`).
+        config: Settings (default :class:`MPCConfig`).
+        record_trace: Ignored (the MPC reports no trace: it has no velocity command).
+
+    Attributes:
+        solver_failures: (n,) solver failures of each robot in its current episode.
+        fallback_steps: (n,) steps of the current episode that used a fallback command.
+        solve_times_s: Wall time of every solve since construction [s].
+    """
+
+    def __init__(
+        self, context: AgentContext, config: MPCConfig | None = None, record_trace: bool = False
+    ) -> None:
+        super().__init__(context, record_trace)
+        self.cfg = cfg = config or MPCConfig()
+        self.cols = context.columns("e_x", "e_y", "e_theta", "v_r", "w_r", "dv_r", "dw_r",
+                                    "v", "w", "u_prev_l", "u_prev_r")  # fmt: skip
+        n_prev = sum(1 for k in context.obs_index if k.startswith("preview_")) // 2
+        self.preview_cols = context.columns(
+            *[f"preview_{k}_{a}" for k in range(1, n_prev + 1) for a in ("x", "y")]
+        ).reshape(n_prev, 2)
+        self.model = ModeModel.from_robot(context.robot)
+        self.top = cfg.speed_margin * context.robot.top_speed_mps
+        self.weights = NLPWeights(
+            horizon=cfg.horizon, step_s=cfg.step_s, q_pos=cfg.q_pos, q_heading=cfg.q_heading,
+            q_speed=cfg.q_speed, r_volt=cfg.r_volt, r_rate=cfg.r_rate,
+            terminal_scale=cfg.terminal_scale, speed_limit_mps=self.top,
+            v_max=context.v_max, solver=cfg.solver, max_iter=cfg.max_iter,
+        )  # fmt: skip
+        self.nlp = build_nlp(self.model, self.weights)
+        self.knots = cfg.step_s * np.arange(1, cfg.horizon + 1)
+        self.fallback_gains = KanayamaGains()
+        self.solve_times_s: list[float] = []
+
+    def _allocate(self, n: int) -> None:
+        self.plan_u = np.zeros((n, N_INPUT, self.cfg.horizon))
+        self.plan_age_s = np.full(n, np.inf)  # time since the plan was made
+        self.lam_x = [None] * n
+        self.lam_g = [None] * n
+        self.solver_failures = np.zeros(n, dtype=int)
+        self.fallback_steps = np.zeros(n, dtype=int)
+
+    def _episode_start(self, mask: np.ndarray) -> None:
+        self.plan_age_s[mask] = np.inf
+        self.solver_failures[mask] = 0
+        self.fallback_steps[mask] = 0
+        for i in np.flatnonzero(mask):
+            self.lam_x[i] = self.lam_g[i] = None
+
+    # ------------------------------------------------------------------ pieces
+    def _shifted_plan(self, i: int) -> np.ndarray:
+        """The robot's last plan ``(2, N)`` advanced by its age (last input held)."""
+        t = self.plan_age_s[i] + self.cfg.step_s * np.arange(self.cfg.horizon)
+        grid = self.cfg.step_s * np.arange(self.cfg.horizon)
+        k = np.minimum(np.searchsorted(grid, t, side="right") - 1, self.cfg.horizon - 1)
+        return self.plan_u[i][:, k]
+
+    def _fallback(self, row: np.ndarray) -> np.ndarray:
+        """Kanayama law + static model inverse of the nominal robot: ``(2,)`` volts."""
+        e, eta_r = row[self.cols[:3]], row[self.cols[3:5]]
+        eta_c = saturate_velocity(kanayama_law(e, eta_r, self.fallback_gains), self.top,
+                                  self.top / self.model.half_track_m)  # fmt: skip
+        u = self.model.steady_voltages(eta_c[0], eta_c[1])
+        return np.clip(u, -self.ctx.v_max, self.ctx.v_max)
+
+    def _solve(self, i: int, row: np.ndarray) -> np.ndarray:
+        """Volts ``(2,)`` of robot ``i``: the plan's first input, or a fallback."""
+        cfg, nlp = self.cfg, self.nlp
+        c = self.cols
+        ref = reference_horizon(row[c[:3]], row[c[3:5]], row[c[5:7]], row[self.preview_cols],
+                                self.knots, cfg.preview_dt_s)  # fmt: skip
+        u_ref = self.model.steady_voltages(ref[:, 3], ref[:, 4]).T
+        x0 = np.array([0.0, 0.0, 0.0, row[c[7]], row[c[8]]])
+        u_prev = row[c[9:11]]
+        fresh = not np.isfinite(self.plan_age_s[i])
+        u_guess = np.clip(u_ref if fresh else self._shifted_plan(i), -self.ctx.v_max,
+                          self.ctx.v_max)  # fmt: skip
+        x_guess = np.column_stack([x0, np.asarray(nlp.rollout(x0, u_guess))])
+        args = {
+            "x0": np.concatenate([x_guess.ravel(order="F"), u_guess.ravel(order="F")]),
+            "p": np.concatenate([x0, ref.T.ravel(order="F"), u_ref.ravel(order="F"), u_prev]),
+            "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg,
+        }  # fmt: skip
+        if self.lam_x[i] is not None:
+            args["lam_x0"], args["lam_g0"] = self.lam_x[i], self.lam_g[i]
+        t0 = time.perf_counter()
+        sol = nlp.solver(**args)
+        self.solve_times_s.append(time.perf_counter() - t0)
+        z = np.asarray(sol["x"]).ravel()
+        ok = bool(nlp.solver.stats().get("success", False)) and bool(np.isfinite(z).all())
+        if not ok:
+            return self._on_failure(i, row)
+        n_x = N_STATE * (cfg.horizon + 1)
+        plan = z[n_x:].reshape(N_INPUT, cfg.horizon, order="F")
+        self.plan_u[i], self.plan_age_s[i] = plan, 0.0
+        self.lam_x[i], self.lam_g[i] = np.asarray(sol["lam_x"]), np.asarray(sol["lam_g"])
+        return np.clip(plan[:, 0], -self.ctx.v_max, self.ctx.v_max)
+
+    def _on_failure(self, i: int, row: np.ndarray) -> np.ndarray:
+        self.solver_failures[i] += 1
+        self.fallback_steps[i] += 1
+        self.lam_x[i] = self.lam_g[i] = None
+        if self.plan_age_s[i] < self.cfg.step_s * self.cfg.horizon:
+            return np.clip(self._shifted_plan(i)[:, 0], -self.ctx.v_max, self.ctx.v_max)
+        self.plan_age_s[i] = np.inf
+        return self._fallback(row)
+
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        n = obs.shape[0]
+        u = np.empty((n, 2))
+        for i in range(n):
+            u[i] = self._solve(i, obs[i])
+        self.plan_age_s += self.ctx.control_dt
+        return u
