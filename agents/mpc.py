@@ -37,6 +37,7 @@ import numpy as np
 from agents.base import AgentContext, BaseAgent
 from agents.kanayama import KanayamaGains, kanayama_law, saturate_velocity
 from agents.mpc_model import N_INPUT, N_STATE, ModeModel, NLPWeights, build_nlp
+from agents.preview import preview_columns, reference_horizon
 from annav_gym.envs.task import TaskConfig
 
 
@@ -89,55 +90,9 @@ class MPCConfig:
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"MPCConfig.{name} must be finite and >= 0, got {value!r}")
         if not (0 < self.speed_margin <= 1):
-            raise ValueError(
-                f"MPCConfig.speed_margin must be in (0, 1], got {self.speed_margin!r}"
-            )
+            raise ValueError(f"MPCConfig.speed_margin must be in (0, 1], got {self.speed_margin!r}")
         if self.solver not in ("sqp", "ipopt"):
             raise ValueError(f"MPCConfig.solver must be 'sqp' or 'ipopt', got {self.solver!r}")
-
-
-def reference_horizon(
-    e: np.ndarray,
-    eta_r: np.ndarray,
-    deta_r: np.ndarray,
-    preview: np.ndarray,
-    times_s: np.ndarray,
-    preview_dt_s: float,
-    substeps: int = 4,
-) -> np.ndarray:
-    """Reference ``[x, y, theta, v, w]`` at ``times_s`` in the robot frame, shape (T, 5).
-
-    Args:
-        e: ``[e_x, e_y, e_theta]``: the reference pose now, robot frame.
-        eta_r: ``[v_r, w_r]`` now.
-        deta_r: ``[dv_r, dw_r]`` now.
-        preview: (P, 2) reference positions at ``(k + 1) preview_dt_s``, robot frame.
-        times_s: Increasing knot times > 0 [s].
-        preview_dt_s: Time between preview points [s].
-        substeps: Trapezoid substeps per knot interval of the position integral.
-    """
-    fine = np.concatenate([[0.0], times_s])
-    t = np.concatenate(
-        [np.linspace(a, b, substeps, endpoint=False) for a, b in zip(fine[:-1], fine[1:])]
-        + [times_s[-1:]]
-    )
-    v = eta_r[0] + deta_r[0] * t
-    w = eta_r[1] + deta_r[1] * t
-    th = e[2] + eta_r[1] * t + 0.5 * deta_r[1] * t**2
-    dt = np.diff(t)
-    vx, vy = v * np.cos(th), v * np.sin(th)
-    x = e[0] + np.concatenate([[0.0], np.cumsum(0.5 * dt * (vx[1:] + vx[:-1]))])
-    y = e[1] + np.concatenate([[0.0], np.cumsum(0.5 * dt * (vy[1:] + vy[:-1]))])
-    idx = substeps * np.arange(1, len(times_s) + 1)
-    out = np.stack([x[idx], y[idx], th[idx], v[idx], w[idx]], axis=1)
-    if len(preview):
-        t_prev = preview_dt_s * np.arange(1, len(preview) + 1)
-        xi = np.interp(t_prev, t, x)
-        yi = np.interp(t_prev, t, y)
-        t_pts = np.concatenate([[0.0], t_prev])
-        out[:, 0] += np.interp(times_s, t_pts, np.concatenate([[0.0], preview[:, 0] - xi]))
-        out[:, 1] += np.interp(times_s, t_pts, np.concatenate([[0.0], preview[:, 1] - yi]))
-    return out
 
 
 class MPCAgent(BaseAgent):
@@ -161,10 +116,7 @@ class MPCAgent(BaseAgent):
         self.cfg = cfg = config or MPCConfig()
         self.cols = context.columns("e_x", "e_y", "e_theta", "v_r", "w_r", "dv_r", "dw_r",
                                     "v", "w", "u_prev_l", "u_prev_r")  # fmt: skip
-        n_prev = sum(1 for k in context.obs_index if k.startswith("preview_")) // 2
-        self.preview_cols = context.columns(
-            *[f"preview_{k}_{a}" for k in range(1, n_prev + 1) for a in ("x", "y")]
-        ).reshape(n_prev, 2)
+        self.preview_cols = preview_columns(context)
         self.model = ModeModel.from_robot(context.robot)
         self.top = cfg.speed_margin * context.robot.top_speed_mps
         self.weights = NLPWeights(
