@@ -175,6 +175,34 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tune(args: argparse.Namespace) -> int:
+    from benchmarks import scenarios
+    from benchmarks.tune import TuneConfig, tune, write_record
+
+    names, tags = _names(args.scenarios, "--scenarios"), _names(args.tags, "--tags")
+    chosen = scenarios.select(names, tags or ([] if names else ["tune"]), suite=args.suite)
+    config = TuneConfig(
+        agent=args.agent,
+        scenarios=tuple(chosen),
+        seeds=tuple(args.seeds),
+        trials=args.trials,
+        steps=args.steps,
+        sampler_seed=args.seed,
+    )
+    out = Path(args.out) if args.out else Path("results/tune") / f"{args.agent}.json"
+    if out.exists() and out.is_dir():
+        raise ValueError(f"--out {out} is a directory; give the JSON file to write")
+
+    def progress(number: int, value: float, best: float) -> None:
+        if not args.no_progress:
+            print(f"trial {number:4d}: {value:.5f} (best {best:.5f})", file=sys.stderr)
+
+    record = tune(config, command=" ".join(["annav-bench", *args.argv]), progress=progress)
+    write_record(record, out)
+    print(f"{args.agent}: best {record.best_value:.5f} with {record.params}; written to {out}")
+    return 0
+
+
 def _perf(args: argparse.Namespace) -> int:
     from benchmarks.perf import suite
 
@@ -287,6 +315,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_train)
+
+    p = sub.add_parser(
+        "tune",
+        help="tune a baseline with Optuna (seeded TPE) on the tune split, equal budgets",
+        formatter_class=fmt,
+    )
+    p.add_argument("--agent", required=True, choices=["paper", "pure-pursuit", "mpc"])
+    p.add_argument("--trials", type=int, default=30, help="parameter sets tried")
+    p.add_argument("--suite", default="v2", help="scenario suite")
+    p.add_argument("--tags", nargs="*", help="scenario tags (default: tune)")
+    p.add_argument("--scenarios", nargs="*", help="scenario names (instead of tags)")
+    p.add_argument("--seeds", type=parse_seeds, default=[0], help="episode seeds, e.g. 0-1")
+    p.add_argument("--steps", type=int, default=None, help="episode length cap (control steps)")
+    p.add_argument("--seed", type=int, default=0, help="sampler seed")
+    p.add_argument("--out", help="JSON file to write (default results/tune/AGENT.json)")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_tune)
 
     p = sub.add_parser(
         "perf", help="measure env/agent steps per second against peers", formatter_class=fmt

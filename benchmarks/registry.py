@@ -15,7 +15,7 @@ classical controllers never imports torch or Stable-Baselines3.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -101,6 +101,54 @@ def _sb3(stem: str) -> Callable[[AgentContext, Scenario], Agent]:
     return factory
 
 
+TUNABLE = ("paper", "pure-pursuit", "mpc")
+"""Agents that ``annav-bench tune`` tunes (:mod:`benchmarks.tune`)."""
+
+
+def tunable_agent(
+    name: str, params: Mapping[str, float], ctx: AgentContext, scenario: Scenario
+) -> Agent:
+    """Agent ``name`` (one of :data:`TUNABLE`) with tuned ``params`` (``{}``: its defaults).
+
+    Tuning trials and the ``-tuned`` entries both build their agents here, so a trial
+    and the shipped agent are the same controller.
+    """
+    if name == "paper":
+        from agents.paper import TwoLevelController
+        from agents.tuned import paper_from_params
+
+        base = paper_config(scenario, velocity_loop="pid", feedforward="neural")
+        return TwoLevelController(ctx, paper_from_params(base, params))
+    if name == "pure-pursuit":
+        from agents.pure_pursuit import PurePursuitAgent
+        from agents.tuned import pure_pursuit_from_params
+
+        return PurePursuitAgent(ctx, pure_pursuit_from_params(params))
+    if name == "mpc":
+        from agents.mpc import MPCAgent
+        from agents.tuned import mpc_from_params
+
+        return MPCAgent(ctx, mpc_from_params(params))
+    raise ValueError(f"agent {name!r} cannot be tuned; valid: {', '.join(TUNABLE)}")
+
+
+def _tunable(name: str, tuned: bool) -> Callable[[AgentContext, Scenario], Agent]:
+    def factory(ctx: AgentContext, scenario: Scenario) -> Agent:
+        from agents.tuned import load_tuned
+
+        params = load_tuned(name).params if tuned else {}
+        return tunable_agent(name, params, ctx, scenario)
+
+    factory.__qualname__ = f"tunable[{name}{'-tuned' if tuned else ''}]"
+    return factory
+
+
+def _mrac(ctx: AgentContext, scenario: Scenario) -> Agent:
+    from agents.mrac import MRACAgent, MRACConfig
+
+    return MRACAgent(ctx, MRACConfig(outer=paper_config(scenario)))
+
+
 def _shipped(stem: str) -> bool:
     return (MODELS / f"{stem}.zip").exists()
 
@@ -125,6 +173,22 @@ AGENTS: dict[str, AgentSpec] = {
                   _shipped("sac"), needs_torch=True),
         AgentSpec("residual", "the paper agent + a PPO residual voltage correction",
                   _sb3("ppo_residual"), _shipped("ppo_residual"), needs_torch=True),
+        AgentSpec("mpc", "nonlinear MPC (CasADi/IPOPT, 1 s horizon) on the nominal "
+                  "motor/velocity model", _tunable("mpc", False), default=False, batch_exact=True),
+        AgentSpec("pure-pursuit", "pure pursuit (speed-dependent lookahead) + the PID "
+                  "velocity loop", _tunable("pure-pursuit", False), default=False, batch_exact=True,
+                  traced=True),
+        AgentSpec("mrac", "the paper's outer law + an MRAC velocity loop (classical "
+                  "adaptive control)", _mrac, default=False, batch_exact=True, traced=True),
+        AgentSpec("paper-tuned", "the paper agent with K, PID scale and learning rate tuned "
+                  "on the tune split (agents/tuned/paper.json)", _tunable("paper", True),
+                  default=False, traced=True),
+        AgentSpec("pure-pursuit-tuned", "pure pursuit tuned on the tune split "
+                  "(agents/tuned/pure-pursuit.json)", _tunable("pure-pursuit", True), default=False,
+                  batch_exact=True, traced=True),
+        AgentSpec("mpc-tuned", "the MPC with weights tuned on the tune split "
+                  "(agents/tuned/mpc.json)", _tunable("mpc", True), default=False,
+                  batch_exact=True),
     )
 }  # fmt: skip
 """Agents by name."""
