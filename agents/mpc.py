@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -133,8 +133,8 @@ class MPCAgent(BaseAgent):
     def _allocate(self, n: int) -> None:
         self.plan_u = np.zeros((n, N_INPUT, self.cfg.horizon))
         self.plan_age_s = np.full(n, np.inf)  # time since the plan was made
-        self.lam_x = [None] * n
-        self.lam_g = [None] * n
+        self.lam_x: list[np.ndarray | None] = [None] * n
+        self.lam_g: list[np.ndarray | None] = [None] * n
         self.solver_failures = np.zeros(n, dtype=int)
         self.fallback_steps = np.zeros(n, dtype=int)
 
@@ -174,7 +174,7 @@ class MPCAgent(BaseAgent):
         u_guess = np.clip(u_ref if fresh else self._shifted_plan(i), -self.ctx.v_max,
                           self.ctx.v_max)  # fmt: skip
         x_guess = np.column_stack([x0, np.asarray(nlp.rollout(x0, u_guess))])
-        args = {
+        args: dict[str, Any] = {
             "x0": np.concatenate([x_guess.ravel(order="F"), u_guess.ravel(order="F")]),
             "p": np.concatenate([x0, ref.T.ravel(order="F"), u_ref.ravel(order="F"), u_prev]),
             "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg,

@@ -112,7 +112,7 @@ class ModeModel:
 
     def casadi_ode(self, x: Any, u: Any) -> Any:
         """``dx/dt`` of the state ``x`` (5) under wheel voltages ``u`` (2) (CasADi SX/MX)."""
-        import casadi as ca  # type: ignore[import-untyped]
+        import casadi as ca
 
         r, b = self.radius_m, self.half_track_m
         v, w, th = x[3], x[4], x[2]
@@ -199,7 +199,7 @@ def build_nlp(model: ModeModel, w: NLPWeights) -> BuiltNLP:
     u_ref = ca.SX.sym("u_ref", N_INPUT, n)
     u_prev = ca.SX.sym("u_prev", N_INPUT)
     b = model.half_track_m
-    cost = 0
+    cost: Any = 0
     g = [x_var[:, 0] - x0]
     for k in range(n):
         g.append(x_var[:, k + 1] - _rk4(model, x_var[:, k], u_var[:, k], h))
@@ -220,8 +220,9 @@ def build_nlp(model: ModeModel, w: NLPWeights) -> BuiltNLP:
     variables = ca.vertcat(ca.vec(x_var), ca.vec(u_var))
     params = ca.vertcat(x0, ca.vec(ref), ca.vec(u_ref), u_prev)
     nlp = {"x": variables, "p": params, "f": cost, "g": ca.vertcat(*g)}
+    opts: Any
     if w.solver == "ipopt":
-        opts: dict[str, Any] = {
+        opts = {
             "ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": w.max_iter,
             "ipopt.warm_start_init_point": "yes", "ipopt.sb": "yes",
         }  # fmt: skip

@@ -76,7 +76,7 @@ def score_episode(agent: str, scenario: Scenario, seed: int, steps: int | None) 
 
 
 def _rho(returns: Sequence[float], rms: Sequence[float]) -> float:
-    from scipy.stats import spearmanr
+    from scipy.stats import spearmanr  # type: ignore[import-untyped]
 
     if len(returns) < 3:
         return math.nan

@@ -104,11 +104,13 @@ def pure_pursuit_from_params(params: Mapping[str, float]) -> PurePursuitConfig:
     """:class:`PurePursuitConfig` with the given fields."""
     allowed = tuple(f.name for f in fields(PurePursuitConfig))
     _unknown(params, allowed, "pure pursuit")
-    return PurePursuitConfig(**{k: float(v) for k, v in params.items()})
+    kwargs: dict[str, Any] = {k: float(v) for k, v in params.items()}
+    return PurePursuitConfig(**kwargs)
 
 
 def mpc_from_params(params: Mapping[str, float]) -> MPCConfig:
     """:class:`MPCConfig` with the given (float) fields."""
     allowed = tuple(f.name for f in fields(MPCConfig) if f.type in ("float", float))
     _unknown(params, allowed, "the MPC")
-    return MPCConfig(**{k: float(v) for k, v in params.items()})
+    kwargs: dict[str, Any] = {k: float(v) for k, v in params.items()}
+    return MPCConfig(**kwargs)
