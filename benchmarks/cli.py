@@ -184,7 +184,8 @@ def _tune(args: argparse.Namespace) -> int:
     from benchmarks.tune import TuneConfig, tune, write_record
 
     names, tags = _names(args.scenarios, "--scenarios"), _names(args.tags, "--tags")
-    chosen = scenarios.select(names, tags or ([] if names else ["tune"]), suite=args.suite)
+    # the tune split only (scenarios named one by one are taken as they are)
+    chosen = scenarios.select(names, tags, suite=args.suite, split=None if names else "tune")
     config = TuneConfig(
         agent=args.agent,
         scenarios=tuple(chosen),
@@ -334,7 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--agent", required=True, choices=["paper", "pure-pursuit", "mpc"])
     p.add_argument("--trials", type=int, default=30, help="parameter sets tried")
     p.add_argument("--suite", default="v2", help="scenario suite")
-    p.add_argument("--tags", nargs="*", help="scenario tags (default: tune)")
+    p.add_argument("--tags", nargs="*", help="scenario tags, within the tune split")
     p.add_argument("--scenarios", nargs="*", help="scenario names (instead of tags)")
     p.add_argument("--seeds", type=parse_seeds, default=[0], help="episode seeds, e.g. 0-1")
     p.add_argument("--steps", type=int, default=None, help="episode length cap (control steps)")

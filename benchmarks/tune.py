@@ -5,7 +5,8 @@ episodes (the ``tune`` scenarios x seeds, each at most ``steps`` long), run thro
 :func:`benchmarks.episode.rollout` like any benchmark episode. The objective is the mean
 over those episodes of the RMS position error plus :data:`FAILURE_PENALTY_M` for an episode
 that lost the robot or collided (lower is better). The sampler is
-``optuna.samplers.TPESampler(seed=sampler_seed)`` and trials run one after the other, so a
+``optuna.samplers.TPESampler(seed=sampler_seed)`` (:data:`N_STARTUP_TRIALS` random trials
+first) and trials run one after the other, so a
 run is reproducible from its command: the same command gives the same best parameters.
 
 The search spaces (:data:`SEARCH_SPACES`) cover each agent's main knobs: the paper agent's
@@ -31,6 +32,10 @@ from agents.tuned import TunedRecord
 from benchmarks.episode import rollout
 from benchmarks.registry import TUNABLE, tunable_agent
 from benchmarks.scenarios import Scenario
+
+N_STARTUP_TRIALS = 5
+"""Random trials before TPE models the results (Optuna's default is 10: too many for the
+small budgets here)."""
 
 FAILURE_PENALTY_M = 1.0
 """Added to an episode's RMS position error when it lost the robot or collided [m]."""
@@ -176,7 +181,9 @@ def tune(
                   for name, p in space.items()}  # fmt: skip
         return evaluate(config.agent, params, episodes, config.steps)
 
-    sampler = optuna.samplers.TPESampler(seed=config.sampler_seed)
+    sampler = optuna.samplers.TPESampler(
+        seed=config.sampler_seed, n_startup_trials=min(N_STARTUP_TRIALS, config.trials)
+    )
     study = optuna.create_study(direction="minimize", sampler=sampler)
     t0 = time.perf_counter()
     for _ in range(config.trials):
