@@ -9,14 +9,16 @@ Adaptive Control* (1996), sec. 6.2 (scalar plant, unknown ``a`` and ``b``, known
 * plant, per mode: ``x' = -a x + b (u - d(x))`` with ``a, b > 0`` unknown; their nominal
   values are the first-order model of :class:`agents.mpc_model.ModeModel`
   (``a = 1 / tau``, ``b = K / tau``), the same one the PID gains come from;
-* reference model: ``x_m' = (r - x_m) / tau_m`` with ``tau_m = scale tau`` (``scale`` =
-  ``closed_loop_scale``, as the IMC-PID's ``lambda / tau``), driven by the command
-  ``r = v_c`` or ``w_c`` and discretised exactly;
-* control: ``u = theta . phi`` with ``phi = [x, r, f(x), 1]`` (``x`` and ``r`` normalised by
-  the speed limits, ``f`` the smoothed friction sign of the mode); ``theta`` starts at the
-  nominal model-matching values ``[(1 - tau / tau_m) / K, tau / (tau_m K), u_res, 0]``
-  (volts per normalised unit) so the nominal robot follows the reference model from
-  the first step;
+* reference model: ``x_m' = (r - x_m) / tau_m + r'`` with ``tau_m = scale tau``
+  (``scale`` = ``closed_loop_scale``, as the IMC-PID's ``lambda / tau``), driven by the
+  command ``r = v_c`` or ``w_c`` and its causal derivative ``r'`` (the outer level's
+  low-passed ``deta_c``, the signal the paper's network gets), discretised with ``r, r'``
+  held over a step: it follows ramps without lag, and decays errors with ``tau_m``;
+* control: ``u = theta . phi`` with ``phi = [x, r, r', f(x), 1]`` (``x, r`` normalised by
+  the speed limits, ``r'`` by the limit over ``tau``, ``f`` the smoothed friction sign of
+  the mode); ``theta`` starts at the nominal model-matching values
+  ``[(1 - tau / tau_m) / K, tau / (tau_m K), tau / K, u_res, 0]`` (in volts per
+  normalised unit), so the nominal robot follows the reference model from the first step;
 * adaptation (normalised gradient with sigma-modification towards the nominal values):
   ``theta <- theta - dt (gamma V_max e phi / (1 + |phi|^2) + sigma (theta - theta_0))``,
   ``e = (x - x_m) / s`` and ``phi`` the regressor that produced ``x``; it pauses while a
@@ -52,7 +54,7 @@ class MRACConfig:
     """
 
     closed_loop_scale: float = 0.7
-    gamma: float = 20.0
+    gamma: float = 50.0
     sigma: float = 0.01
     outer: PaperAgentConfig = field(default_factory=PaperAgentConfig)
 
@@ -94,14 +96,16 @@ class MRACVelocityLoop:
         gain = np.array([model.k_v, model.k_w])
         tau_m = config.closed_loop_scale * tau
         self.alpha = np.exp(-control_dt / tau_m)
+        self.tau_m = tau_m
+        self.accel_scale = self.scale / tau  # [m/s^2, rad/s^2]: a step in tau
         theta0 = np.stack(
             [(1.0 - tau / tau_m) / gain * self.scale, tau / (tau_m * gain) * self.scale,
-             np.full(2, model.u_res), np.zeros(2)], axis=-1,
+             self.accel_scale * tau / gain, np.full(2, model.u_res), np.zeros(2)], axis=-1,
         )  # fmt: skip
-        self.theta0 = theta0  # (2 modes, 4)
+        self.theta0 = theta0  # (2 modes, 5)
         self.theta = np.repeat(theta0[None], n_envs, axis=0)
         self.x_m = np.zeros((n_envs, 2))
-        self.phi_prev = np.zeros((n_envs, 2, 4))
+        self.phi_prev = np.zeros((n_envs, 2, 5))
         self.adapt = np.zeros(n_envs, dtype=bool)  # a previous unsaturated step exists
         self.fresh = np.ones(n_envs, dtype=bool)
 
@@ -118,9 +122,15 @@ class MRACVelocityLoop:
         return np.stack([0.5 * (s_l + s_r), 0.5 * (s_r - s_l)], axis=1)
 
     def __call__(
-        self, eta_c: np.ndarray, eta: np.ndarray
+        self, eta_c: np.ndarray, deta_c: np.ndarray, eta: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One step: ``(u, saturated, x_m)``: volts (N, 2), (N,) bool, model state (N, 2)."""
+        """One step: ``(u, saturated, x_m)``: volts (N, 2), (N,) bool, model state (N, 2).
+
+        Args:
+            eta_c: (N, 2) command ``r`` [m/s, rad/s].
+            deta_c: (N, 2) its causal derivative [m/s^2, rad/s^2].
+            eta: (N, 2) measured ``[v, w]``.
+        """
         cfg = self.cfg
         self.x_m[self.fresh] = eta[self.fresh]
         self.fresh[:] = False
@@ -132,7 +142,13 @@ class MRACVelocityLoop:
             step = self.dt * (grad + cfg.sigma * (self.theta - self.theta0))
             self.theta -= np.where(self.adapt[:, None, None], step, 0.0)
         phi = np.stack(
-            [eta / self.scale, eta_c / self.scale, self._friction(eta), np.ones_like(eta)],
+            [
+                eta / self.scale,
+                eta_c / self.scale,
+                deta_c / self.accel_scale,
+                self._friction(eta),
+                np.ones_like(eta),
+            ],
             axis=-1,
         )
         modes = np.einsum("nmk,nmk->nm", self.theta, phi)
@@ -142,7 +158,8 @@ class MRACVelocityLoop:
         self.phi_prev = phi
         self.adapt = ~saturated
         x_m = self.x_m.copy()
-        self.x_m = self.alpha * self.x_m + (1.0 - self.alpha) * eta_c
+        # x_m' = (r - x_m) / tau_m + r' with r, r' held over the step
+        self.x_m = self.alpha * self.x_m + (1.0 - self.alpha) * (eta_c + self.tau_m * deta_c)
         return u, saturated, x_m
 
 
@@ -179,5 +196,5 @@ class MRACAgent(TwoLevelController):
         """The velocity level: MRAC on ``eta_c - eta``."""
         if self.loop is None:  # predict allocates it before the first step
             raise RuntimeError("MRACAgent.inner called before _allocate")
-        u, saturated, _ = self.loop(eta_c, eta)
+        u, saturated, _ = self.loop(eta_c, deta_c, eta)
         return AgentTrace(u=u, eta_c=eta_c, deta_c=deta_c, saturated=saturated)

@@ -13,25 +13,30 @@ from benchmarks.scenarios import get
 
 
 def _velocity_error(agent_factory, steps=1500):
+    """RMS of ||eta_c - eta|| over the second half (after the start transient), the agent."""
     scenario = get("payload-x2")  # the mass doubled, figure-eight
     env = scenario.make_env(0)
     agent = agent_factory(AgentContext.from_env(env))
-    metrics = rollout(agent, env, 0, steps).metrics()
-    return metrics["rms_eta_c_err"], agent
+    result = rollout(agent, env, 0, steps, keep_traces=True)
+    eta_c = np.array([t.eta_c[0] for t in result.traces])
+    eta = result.recorder.arrays()["eta"][1 : len(eta_c) + 1]
+    half = len(eta_c) // 2
+    return float(np.sqrt(np.mean(np.sum((eta_c - eta)[half:] ** 2, axis=1)))), agent
 
 
 def test_mrac_reduces_the_velocity_error_under_payload_x2_versus_pid():
     scenario = get("payload-x2")
     pid, _ = _velocity_error(lambda ctx: make_agent("pid", ctx, scenario))
     mrac, _ = _velocity_error(lambda ctx: MRACAgent(ctx))
-    assert mrac < 0.9 * pid
+    assert mrac < 0.5 * pid
 
 
 def test_the_adaptation_does_the_work():
-    frozen, agent0 = _velocity_error(lambda ctx: MRACAgent(ctx, MRACConfig(gamma=0.0, sigma=0.0)))
+    fixed = MRACConfig(gamma=0.0, sigma=0.0)
+    frozen, agent0 = _velocity_error(lambda ctx: MRACAgent(ctx, fixed))
     np.testing.assert_array_equal(agent0.loop.theta[0], agent0.loop.theta0)
     adaptive, agent = _velocity_error(lambda ctx: MRACAgent(ctx))
-    assert adaptive < 0.8 * frozen
+    assert adaptive < 0.5 * frozen
     assert not np.array_equal(agent.loop.theta[0], agent.loop.theta0)
 
 
