@@ -11,16 +11,18 @@ flipped so that +1 means "higher return exactly when lower RMS":
   episodes (scenarios differ in length and difficulty, which the pooled figure mixes in);
 * ``agents``: over agents, of the mean return against the mean RMS.
 
-Run ``python -m benchmarks.returns --agents paper pid mpc --suite v2 --tags test``.
+Run ``python -m benchmarks.returns --agents paper pid mpc --suite v2`` (the test split).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -111,21 +113,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     from benchmarks.cli import _names, parse_seeds
 
     p = argparse.ArgumentParser(prog="python -m benchmarks.returns", description=__doc__)
-    p.add_argument("--agents", nargs="+", required=True)
+    p.add_argument("--agents", nargs="*", default=[])
     p.add_argument("--suite", default="v2")
     p.add_argument("--tags", nargs="*")
     p.add_argument("--scenarios", nargs="*")
     p.add_argument("--seeds", type=parse_seeds, default=[0])
+    p.add_argument("--split", default="test", help="the suite's split (all: every scenario)")
     p.add_argument("--steps", type=int, default=None)
+    p.add_argument("--save", help="write the episodes' scores to this JSON file")
+    p.add_argument("--load", nargs="*", default=[], help="add scores saved by earlier runs")
     args = p.parse_args(argv)
-    chosen = select(_names(args.scenarios, "--scenarios"), _names(args.tags, "--tags"),
-                    suite=args.suite)  # fmt: skip
-    scores = []
-    for agent in _names(args.agents, "--agents"):
+    names = _names(args.scenarios, "--scenarios")
+    split = None if names or args.split == "all" else args.split
+    chosen = select(names, _names(args.tags, "--tags"), suite=args.suite, split=split)
+    scores = [
+        EpisodeScore(**row) for path in args.load for row in json.loads(Path(path).read_text())
+    ]
+    for agent in _names(args.agents, "--agents") if args.agents else []:
         for scenario in chosen:
             for seed in args.seeds:
                 scores.append(score_episode(agent, scenario, seed, args.steps))
             print(f"  {agent:20s} {scenario.name:26s} done", file=sys.stderr)
+    if args.save:
+        Path(args.save).write_text(json.dumps([asdict(s) for s in scores]))
     print(f"{'agent':20s} {'return':>10s} {'rms_pos_err_m':>14s} {'success':>8s}")
     for agent in dict.fromkeys(s.agent for s in scores):
         sub = [s for s in scores if s.agent == agent]
