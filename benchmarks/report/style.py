@@ -140,20 +140,33 @@ def scenario_title(name: str) -> str:
     return words[:1].upper() + words[1:]
 
 
-def agent_colors(agents: Sequence[str]) -> dict[str, str]:
-    """One Okabe-Ito colour per agent: registered agents by registry order, then the rest."""
+def _slots(agents: Sequence[str], n: int) -> dict[str, int]:
+    """A stable slot per agent (colour and line style index).
+
+    Registered agents go by registry order (the default agents first), so a report of any
+    subset keeps their colours; other agents take the first slots no present agent holds.
+    """
     from benchmarks.registry import AGENTS
 
-    order = list(AGENTS) + [a for a in agents if a not in AGENTS]
-    return {a: OKABE_ITO[order.index(a) % len(OKABE_ITO)] for a in agents}
+    registered = [a for a, s in AGENTS.items() if s.default]
+    registered += [a for a in AGENTS if a not in registered]
+    slots = {a: registered.index(a) % n for a in agents if a in registered}
+    free = [k for k in range(n) if k not in slots.values()]
+    for a in dict.fromkeys(x for x in agents if x not in slots):
+        slots[a] = free.pop(0) if free else len(slots) % n
+    return slots
+
+
+def agent_colors(agents: Sequence[str]) -> dict[str, str]:
+    """One Okabe-Ito colour per agent, the same in every figure and report (:func:`_slots`)."""
+    slots = _slots(agents, len(OKABE_ITO))
+    return {a: OKABE_ITO[slots[a]] for a in agents}
 
 
 def agent_dashes(agents: Sequence[str]) -> dict[str, Any]:
-    """One line style per agent, by the same order as :func:`agent_colors`."""
-    from benchmarks.registry import AGENTS
-
-    order = list(AGENTS) + [a for a in agents if a not in AGENTS]
-    return {a: DASHES[order.index(a) % len(DASHES)] for a in agents}
+    """One line style per agent, by the same slots as :func:`agent_colors`."""
+    slots = _slots(agents, len(DASHES))
+    return {a: DASHES[slots[a]] for a in agents}
 
 
 def decimals(values: Sequence[float]) -> int:
