@@ -205,6 +205,14 @@ class BaseAgent(ABC):
         u = self._act(obs, deterministic)
         return (u[0] if single else u), None
 
+    def episode_metrics(self, i: int = 0) -> dict[str, float]:
+        """Per-episode figures of robot ``i`` the agent reports (e.g. solver failures).
+
+        The benchmark's rollout adds them to the episode's metrics at its end; names must
+        be in :data:`annav_gym.metrics.METRIC_INFO` or carry their unit in the name.
+        """
+        return {}
+
     def reset(self) -> None:
         """Forget all per-episode state (of every robot)."""
         if self.n_envs:

@@ -145,6 +145,13 @@ class MPCAgent(BaseAgent):
         for i in np.flatnonzero(mask):
             self.lam_x[i] = self.lam_g[i] = None
 
+    def episode_metrics(self, i: int = 0) -> dict[str, float]:
+        """Solver failures and fallback steps of robot ``i`` in its current episode."""
+        if not self.n_envs:
+            return {"solver_failures": 0.0, "fallback_steps": 0.0}
+        return {"solver_failures": float(self.solver_failures[i]),
+                "fallback_steps": float(self.fallback_steps[i])}  # fmt: skip
+
     # ------------------------------------------------------------------ pieces
     def _shifted_plan(self, i: int) -> np.ndarray:
         """The robot's last plan ``(2, N)`` advanced by its age (last input held)."""

@@ -94,6 +94,13 @@ METRIC_INFO: dict[str, MetricInfo] = {
         "after the first scheduled parameter change: time until |p - p_r| stays within "
         "max(band, 1.5 x its RMS over the 2 s before) for 1 s (time left if never)",
     ),
+    "episode_return": MetricInfo(
+        "-", "sum of the env's rewards over the steps (the RL objective)", False
+    ),
+    "solver_failures": MetricInfo(
+        "-", "steps whose optimiser failed (agents that optimise online, e.g. mpc)"
+    ),
+    "fallback_steps": MetricInfo("-", "steps that used a fallback command after a failure"),
     "fb_recovery_time_s": MetricInfo(
         "s",
         "the same rule on the feedback share |U_fb| / |u| with a floor of "
@@ -211,14 +218,22 @@ class EpisodeRecorder:
         self.terminal: dict[str, bool] = {"lost": False, "collided": False}
         self.eta_c = _Series()
         self.fb_share = _Series()
+        self.episode_return = 0.0
+        self.rewarded = False
+        self.agent_metrics: dict[str, float] = {}
 
     @property
     def n_steps(self) -> int:
         """Steps recorded after the reset row."""
         return len(self.rows["pose"]) - 1
 
-    def add(self, info: dict[str, Any], terminated: bool = False) -> None:
-        """Record one ``info`` (from ``reset`` first, then every ``step``)."""
+    def add(
+        self, info: dict[str, Any], terminated: bool = False, reward: float | None = None
+    ) -> None:
+        """Record one ``info`` (from ``reset`` first, then every ``step``, with its reward)."""
+        if reward is not None:
+            self.episode_return += float(reward)
+            self.rewarded = True
         for k in self._KEYS:
             self.rows[k].append(info[k])
         for k in self._OPTIONAL:
@@ -310,6 +325,9 @@ class EpisodeRecorder:
             # left out if the change never came, or the agent has no feed-forward to adapt
             if k0 < share.size and float(np.mean(before)) < 0.999:
                 out["fb_recovery_time_s"] = recovery_time(share, dt, t_change, FB_RECOVERY_BAND)
+        if self.rewarded:
+            out["episode_return"] = self.episode_return
+        out.update(self.agent_metrics)  # e.g. an optimiser's failure count
         bad = [k for k, v in out.items() if not math.isfinite(v)]
         if bad:
             raise FloatingPointError(f"non-finite metrics {bad}")

@@ -119,11 +119,18 @@ def rollout(
             _record_agent(rec, trace, 0)
             if traces is not None:
                 traces.append(trace)
-        obs, _, terminated, truncated, info = env.step(action)
-        rec.add(info, terminated=terminated)
+        obs, reward, terminated, truncated, info = env.step(action)
+        rec.add(info, terminated=terminated, reward=reward)
         if terminated or truncated:
             break
+    rec.agent_metrics = _agent_metrics(agent, 0)
     return EpisodeResult(rec, traces)
+
+
+def _agent_metrics(agent: Any, i: int) -> dict[str, float]:
+    """What the agent reports about robot ``i``'s episode (``BaseAgent.episode_metrics``)."""
+    report = getattr(agent, "episode_metrics", None)
+    return dict(report(i)) if callable(report) else {}
 
 
 class BatchDriver:
@@ -207,14 +214,20 @@ def rollout_batch(
         rows = np.flatnonzero(active).tolist()
         for i in rows if driver.traced else ():
             _record_agent(recs[i], traces[i], i if driver.batched else 0)
-        obs, _, terminated, truncated, info = venv.step(action)
+        obs, reward, terminated, truncated, info = venv.step(action)
         for i in rows:
-            recs[i].add(_row(info, i), terminated=bool(terminated[i]))
+            recs[i].add(_row(info, i), terminated=bool(terminated[i]), reward=float(reward[i]))
+            if terminated[i] or truncated[i]:  # its episode ends here: what the agent says
+                agent = driver.agents[0 if driver.batched else i]
+                recs[i].agent_metrics = _agent_metrics(agent, i if driver.batched else 0)
         done = terminated | truncated
         active &= ~done
         if not active.any():
             break
         start, ended = ended, done  # the robots this step reset start a new episode
+    for j in np.flatnonzero(active).tolist():  # still running when the step budget ran out
+        agent = driver.agents[0 if driver.batched else j]
+        recs[j].agent_metrics = _agent_metrics(agent, j if driver.batched else 0)
     return [EpisodeResult(rec) for rec in recs]
 
 

@@ -27,6 +27,7 @@ DT = 0.02
 V_MAX = 12.0
 OPTIONAL = {"fb_share", "fb_share_last_half", "rms_eta_c_err", "recovery_time_s",
             "fb_recovery_time_s"}  # fmt: skip
+FROM_ROLLOUT = {"episode_return", "solver_failures", "fallback_steps"}  # given by the rollout
 approx = pytest.approx
 
 
@@ -419,14 +420,25 @@ def test_metrics_needs_a_step():
 
 def test_keys_and_metric_info():
     m = run([make_info()] * 3)
-    assert set(m) == set(METRIC_INFO) - OPTIONAL
+    assert set(m) == set(METRIC_INFO) - OPTIONAL - FROM_ROLLOUT
     assert all(isinstance(v, float) for v in m.values())
     agent = [{"eta_c": np.zeros(2), "u_fb": 0.5 * np.ones(2), "u": np.ones(2)}] * 2
-    assert set(run([make_info()] * 3, change_times_s=(0.02,), agent=agent)) == set(METRIC_INFO)
+    full = run([make_info()] * 3, change_times_s=(0.02,), agent=agent)
+    assert set(full) == set(METRIC_INFO) - FROM_ROLLOUT
     for name, info in METRIC_INFO.items():
         assert isinstance(info, MetricInfo) and info.unit and info.description, name
     higher = {k for k, v in METRIC_INFO.items() if not v.lower_is_better}
-    assert higher == {"settled", "success", "episode_length_s"}
+    assert higher == {"settled", "success", "episode_length_s", "episode_return"}
+
+
+def test_rewards_sum_to_the_episode_return_and_agent_figures_join_the_metrics():
+    rec = EpisodeRecorder(DT, V_MAX)
+    rec.add(make_info())
+    for r in (0.5, 0.25, 1.0):
+        rec.add(make_info(), reward=r)
+    rec.agent_metrics = {"solver_failures": 2.0}
+    m = rec.metrics()
+    assert m["episode_return"] == 1.75 and m["solver_failures"] == 2.0
 
 
 # ------------------------------------------------------------------ end to end
@@ -454,7 +466,7 @@ def test_end_to_end_smoke():
     try:
         dt = env.unwrapped.control_dt
         m, energy, n, terminated = _episode(env)
-        assert set(m) == set(METRIC_INFO) - OPTIONAL
+        assert set(m) == set(METRIC_INFO) - OPTIONAL - FROM_ROLLOUT
         assert all(math.isfinite(v) for v in m.values())
         t = n * dt
         assert m["episode_length_s"] == approx(t)
@@ -483,7 +495,7 @@ def test_end_to_end_smoke():
         assert m2 == approx(m)
         # optional metrics appear when provided
         m3, _, _, _ = _episode(env, agent=True, change_times_s=(1.0,))
-        assert set(m3) == set(METRIC_INFO)
+        assert set(m3) == set(METRIC_INFO) - FROM_ROLLOUT
         assert m3["fb_share"] == approx(0.1)
         assert 0 <= m3["rms_eta_c_err"] < 5.0
         assert 0 <= m3["recovery_time_s"] <= max(0.0, t - 1.0) + 1e-9
