@@ -316,7 +316,9 @@ def _robustness(args: argparse.Namespace) -> int:
     from benchmarks.robustness.sweep import SweepConfig, read_sweep, run_sweep
 
     agents = _names(args.agents, "--agents") or (
-        list(ROBUST_QUICK_AGENTS) if args.quick else default_agents()
+        list(ROBUST_QUICK_AGENTS)
+        if args.quick
+        else [a for a in default_agents() if not a.endswith("-tuned")]  # one per structure
     )
     axes = select_axes(_names(args.axes, "--axes"))
     seeds = (

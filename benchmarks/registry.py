@@ -192,20 +192,20 @@ AGENTS: dict[str, AgentSpec] = {
         AgentSpec("residual", "the paper agent + a PPO residual voltage correction",
                   _sb3("ppo_residual"), _shipped("ppo_residual"), needs_torch=True),
         AgentSpec("mpc", "nonlinear MPC (CasADi/IPOPT, 1 s horizon) on the nominal "
-                  "motor/velocity model", _tunable("mpc", False), default=False, batch_exact=True),
+                  "motor/velocity model", _tunable("mpc", False), batch_exact=True),
         AgentSpec("pure-pursuit", "pure pursuit (speed-dependent lookahead) + the PID "
-                  "velocity loop", _tunable("pure-pursuit", False), default=False, batch_exact=True,
+                  "velocity loop", _tunable("pure-pursuit", False), batch_exact=True,
                   traced=True),
         AgentSpec("mrac", "the paper's outer law + an MRAC velocity loop (classical "
-                  "adaptive control)", _mrac, default=False, batch_exact=True, traced=True),
+                  "adaptive control)", _mrac, batch_exact=True, traced=True),
         AgentSpec("paper-tuned", "the paper agent with K, PID scale and learning rate tuned "
                   "on the tune split (agents/tuned/paper.json)", _tunable("paper", True),
-                  default=False, traced=True),
+                  traced=True),
         AgentSpec("pure-pursuit-tuned", "pure pursuit tuned on the tune split "
-                  "(agents/tuned/pure-pursuit.json)", _tunable("pure-pursuit", True), default=False,
+                  "(agents/tuned/pure-pursuit.json)", _tunable("pure-pursuit", True),
                   batch_exact=True, traced=True),
         AgentSpec("mpc-tuned", "the MPC with weights tuned on the tune split "
-                  "(agents/tuned/mpc.json)", _tunable("mpc", True), default=False,
+                  "(agents/tuned/mpc.json)", _tunable("mpc", True),
                   batch_exact=True),
     )
 }  # fmt: skip
