@@ -25,7 +25,7 @@ robots and keep per-robot state.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar, Literal
 
 import numpy as np
@@ -44,6 +44,8 @@ from agents.neural_ff import NeuralFeedforward, NeuralFFConfig
 from agents.pid import PIDGains, VelocityPID
 
 VELOCITY_LOOPS = ("pid", "open")
+_NET_FIELDS = frozenset(NeuralFFConfig.__dataclass_fields__)
+"""The :class:`NeuralSettings` that pass on to the network unchanged."""
 FEEDFORWARDS = ("neural", "model", "none")
 
 
@@ -80,12 +82,12 @@ class NeuralSettings:
     warm: bool = True
     accel_scale: tuple[float, float] = (0.3, 1.0)
     normalized: bool = True
-    lead_steps: float = 7.0
-    agreement_steps: int = 25
-    agreement_threshold: float = 0.2
-    rate_floor: float = 0.1
-    rate_decrease: float = 0.03
-    rate_recovery_steps: int = 150
+    lead_steps: float = NeuralFFConfig.lead_steps
+    agreement_steps: int = NeuralFFConfig.agreement_steps
+    agreement_threshold: float = NeuralFFConfig.agreement_threshold
+    rate_floor: float = NeuralFFConfig.rate_floor
+    rate_decrease: float = NeuralFFConfig.rate_decrease
+    rate_recovery_steps: int = NeuralFFConfig.rate_recovery_steps
 
 
 @dataclass(frozen=True)
@@ -195,18 +197,7 @@ class TwoLevelController(BaseAgent):
             n_inputs=len(scales),
             input_scale=tuple(scales),
             output_scale=self.ctx.v_max,
-            hidden=ns.hidden,
-            learning_rate=ns.learning_rate,
-            leakage=ns.leakage,
-            init_std=ns.init_std,
-            seed=ns.seed,
-            normalized=ns.normalized,
-            lead_steps=ns.lead_steps,
-            agreement_steps=ns.agreement_steps,
-            agreement_threshold=ns.agreement_threshold,
-            rate_floor=ns.rate_floor,
-            rate_decrease=ns.rate_decrease,
-            rate_recovery_steps=ns.rate_recovery_steps,
+            **{f.name: getattr(ns, f.name) for f in fields(ns) if f.name in _NET_FIELDS},
         )
 
     def _episode_start(self, mask: np.ndarray) -> None:
