@@ -102,20 +102,43 @@ class AgentContext:
 
     @classmethod
     def from_env(cls, env: Any) -> AgentContext:
-        """Read the context of an annav-gym env (wrapped or not, single or vector)."""
-        base: Any = env.unwrapped if hasattr(env, "unwrapped") else env
+        """Read the context of an annav-gym env: single or vector, wrapped or not.
+
+        Takes a ``TrackingEnv`` or ``TrackingVectorEnv`` (Gymnasium wrappers allowed),
+        Gymnasium's ``SyncVectorEnv``/``AsyncVectorEnv`` of them, and Stable-Baselines3
+        ``VecEnv`` s (``DummyVecEnv``, ``SubprocVecEnv``, ``VecNormalize`` and other
+        wrappers, our ``SB3TrackingVecEnv``).
+        """
+        names = ("obs_index", "control_dt", "v_max", "nominal")
+        base: Any = env
+        for _ in range(16):  # peel wrappers: .unwrapped, SB3's .venv, vector .envs[0]
+            inner = getattr(base, "unwrapped", base)
+            if all(hasattr(inner, n) for n in names):
+                base = inner
+                break
+            if hasattr(base, "venv"):
+                base = base.venv
+            elif getattr(base, "envs", None):
+                base = base.envs[0]
+            elif inner is not base:
+                base = inner
+            else:
+                break
         try:
-            return cls(
-                obs_index=dict(base.obs_index),
-                control_dt=float(base.control_dt),
-                v_max=float(base.v_max),
-                robot=base.nominal,
-            )
-        except AttributeError as exc:
+            values = [getattr(base, n) for n in names]
+        except AttributeError:
+            get_attr = getattr(base, "get_attr", None)  # environments in other processes
+            try:
+                values = [get_attr(n)[0] for n in names] if callable(get_attr) else []
+            except (AttributeError, IndexError, TypeError):
+                values = []
+        if len(values) != len(names):
             raise ValueError(
                 f"{env!r} is not an annav-gym environment (needs obs_index, control_dt, "
                 "v_max and nominal)"
-            ) from exc
+            )
+        obs_index, control_dt, v_max, robot = values
+        return cls(dict(obs_index), float(control_dt), float(v_max), robot)
 
     def columns(self, *names: str) -> np.ndarray:
         """Indices of the named observation entries (``ValueError`` lists valid names)."""

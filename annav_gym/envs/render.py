@@ -40,13 +40,15 @@ class Renderer:
         overlay: Draw the text overlay and the scale bar.
         follow: Centre the view on the robot.
         view_m: Width of the followed view [m].
+        robot: Which robot of the env's core to draw (a vector env's ``render_robot``).
 
     Raises:
         ValueError: ``view_m`` is not a positive finite number.
     """
 
     def __init__(self, mode: str, fps: int, overlay: bool = False, follow: bool = False,
-                 view_m: float = 4.0) -> None:  # fmt: skip
+                 view_m: float = 4.0, robot: int = 0) -> None:  # fmt: skip
+        self.robot = int(robot)
         if not (isinstance(view_m, (int, float)) and math.isfinite(view_m) and view_m > 0):
             raise ValueError(f"view_m must be a positive number of metres, got {view_m!r}")
         self.overlay, self.follow, self.view_m = bool(overlay), bool(follow), float(view_m)
@@ -66,7 +68,7 @@ class Renderer:
 
     def _frame(self, env: Any) -> None:
         n = int(60.0 / env.control_dt)
-        pts = env.task.references[0].rows(0, n)[:, :2]
+        pts = env.core.task.references[self.robot].rows(0, n)[:, :2]
         lo, hi = pts.min(axis=0) - 0.8, pts.max(axis=0) + 0.8
         self.scale = (_SIZE_PX - 20) / float(max(hi - lo))
         self.centre = 0.5 * (lo + hi)
@@ -76,9 +78,9 @@ class Renderer:
     def _follow(self, env: Any) -> None:
         """Centre on the robot, ``view_m`` wide; the path of the next/last 60 s around it."""
         self.scale = _SIZE_PX / self.view_m
-        self.centre = np.array(env.kin[0, :2], dtype=np.float64)
-        k, n = env.step_count, int(60.0 / env.control_dt)
-        pts = env.task.references[0].rows(max(0, k - n), k + n)[:, :2]
+        self.centre = np.array(env.core.kin[self.robot, :2], dtype=np.float64)
+        k, n = int(env.core.step_count[self.robot]), int(60.0 / env.control_dt)
+        pts = env.core.task.references[self.robot].rows(max(0, k - n), k + n)[:, :2]
         self.path_px = [self._px(p) for p in pts[:: max(1, len(pts) // 800)]]
 
     def _text(self, env: Any) -> None:
@@ -86,7 +88,7 @@ class Renderer:
         if self._font is None:
             pg.font.init()
             self._font = pg.font.Font(None, 22)
-        info = env.core.info(0)  # what the last step reported
+        info = env.core.info(self.robot)  # what the last step reported
         d = info["pose"][:2] - info["reference_pose"][:2]
         u = info["applied_voltage_v"]
         lines = [f"t = {info['time_s']:7.2f} s", f"|p - p_r| = {math.hypot(*d):.3f} m",
@@ -110,7 +112,7 @@ class Renderer:
     def draw(self, env: Any) -> np.ndarray | None:
         """Render one frame; returns an (H, W, 3) uint8 array in ``rgb_array`` mode."""
         pg = self.pygame
-        key = id(env.task.references[0])
+        key = id(env.core.task.references[self.robot])
         if self.follow:
             self._follow(env)
         elif key != self._frame_key:
@@ -120,12 +122,12 @@ class Renderer:
         surf.fill(_BG)
         if len(self.path_px) > 1:
             pg.draw.lines(surf, _PATH, False, self.path_px, 2)
-        for wall in env.world.walls:
+        for wall in env.core.world.walls:
             pg.draw.line(surf, _ROBOT, self._px(wall.a), self._px(wall.b), 3)
         if len(env.trail) > 1:
             pg.draw.lines(surf, _TRAIL, False, [self._px(p) for p in env.trail], 2)
-        x, y, th = env.kin[0, :3]
-        c = env.world.params[0].chassis
+        x, y, th = env.core.kin[self.robot, :3]
+        c = env.core.world.params[self.robot].chassis
         cs, sn = math.cos(th), math.sin(th)
         hl, hw, off = 0.5 * c.length_m, 0.5 * c.width_m, c.footprint_offset_m
         corners = [(off - hl, -hw), (off + hl, -hw), (off + hl, hw), (off - hl, hw)]
@@ -138,7 +140,7 @@ class Renderer:
             self._px(np.array([x + cs * hl, y + sn * hl])),
             3,
         )
-        ref = env.task.window.current(0)
+        ref = env.core.task.window.current(self.robot)
         pg.draw.circle(surf, _REF, self._px(ref[:2]), 5)
         if self.overlay:
             self._text(env)

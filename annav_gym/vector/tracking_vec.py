@@ -18,6 +18,7 @@ step and puts the last observation and info in ``info["final_obs"]`` / ``info["f
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -43,12 +44,18 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         autoreset_mode: ``AutoresetMode.NEXT_STEP`` or ``AutoresetMode.SAME_STEP``.
         config: The environment (:class:`~annav_gym.envs.TrackingConfig`, shared by all
             robots; randomised episodes differ per robot). Kept as :attr:`config`.
-        render_mode: Must be ``None`` (render a single env instead).
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``: :meth:`render` draws robot
+            ``render_robot`` (the single env's view of it, with its trail).
+        render_robot: Which robot :meth:`render` shows.
         **kwargs: :class:`~annav_gym.envs.TrackingConfig` fields overriding ``config``'s,
             as for :class:`~annav_gym.envs.TrackingEnv`.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 50,
+    }
 
     def __init__(
         self,
@@ -58,17 +65,21 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         config: TrackingConfig | None = None,
         *,
         render_mode: str | None = None,
+        render_robot: int = 0,
         **kwargs: Any,
     ) -> None:
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1 or None, got {max_episode_steps!r}")
-        if render_mode is not None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
-                f"TrackingVectorEnv does not render (render_mode={render_mode!r});"
-                " render a single TrackingEnv instead"
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
             )
+        if not (isinstance(render_robot, (int, np.integer)) and 0 <= render_robot < num_envs):
+            raise ValueError(f"render_robot must be a robot index in [0, {num_envs}), "
+                             f"got {render_robot!r}")  # fmt: skip
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         self.num_envs = int(num_envs)
@@ -83,7 +94,9 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.obs_index = dict(self.core.task.index)
-        self.render_mode = None
+        self.render_mode, self.render_robot = render_mode, int(render_robot)
+        self.trail: deque[tuple[float, float]] = deque(maxlen=3000)  # render_robot's path
+        self._renderer: Any = None
         self._needs_reset = True  # until every robot was reset once
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
@@ -138,7 +151,9 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._needs_reset = False
         self._autoreset[rows] = False
         obs = self.core.observe(None if mask.all() else rows.tolist())
-        return obs, self.core.info_batch(self._no_clip)
+        info = _with_masks(self.core.info_batch(self._no_clip))
+        self._trace(mask[self.render_robot])
+        return obs, info
 
     def step(
         self, actions: np.ndarray
@@ -161,7 +176,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         truncated = np.zeros(self.num_envs, dtype=bool)
         if self.max_episode_steps is not None:
             truncated = self.core.step_count >= self.max_episode_steps  # as TimeLimit
-        info = self.core.info_batch(clipped)
+        info = _with_masks(self.core.info_batch(clipped))
         if len(restart):
             reward[restart] = 0.0
             terminated[restart] = truncated[restart] = False
@@ -175,4 +190,40 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             obs = self.core.observe(rows.tolist())
         else:
             self._autoreset = done
+        self._trace(bool(np.isin(self.render_robot, restart)))
         return obs, reward, terminated, truncated, info
+
+    def _trace(self, restarted: bool) -> None:
+        """Extend the rendered robot's trail (started anew when it was reset)."""
+        if self.render_mode is None:
+            return
+        if restarted:
+            self.trail.clear()
+        x, y = self.core.kin[self.render_robot, :2]
+        self.trail.append((float(x), float(y)))
+
+    def render(self) -> Any:
+        """Draw robot ``render_robot`` (as a single env would); see ``render_mode``."""
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from annav_gym.envs.render import Renderer
+
+            self._renderer = Renderer(self.render_mode, int(self.metadata["render_fps"]),
+                                      robot=self.render_robot)  # fmt: skip
+        return self._renderer.draw(self)
+
+    def close(self, **kwargs: Any) -> None:
+        """Close the render window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close(**kwargs)
+
+
+def _with_masks(info: dict[str, Any]) -> dict[str, Any]:
+    """Add Gymnasium's ``_key`` masks (which robots have ``key``: all of them, every step)."""
+    n = len(info["time_s"])
+    for key in [k for k in info if not k.startswith("_")]:
+        info[f"_{key}"] = np.ones(n, dtype=bool)
+    return info

@@ -1,0 +1,56 @@
+"""The vector env beside Gymnasium's and SB3's tools: info masks, contexts, rendering."""
+
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecNormalize
+
+import annav_gym  # noqa: F401
+from agents.base import AgentContext
+from annav_gym.vector import TrackingVectorEnv
+from annav_gym.vector.sb3 import SB3TrackingVecEnv
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+
+
+def test_info_carries_gymnasium_key_masks_like_sync_vector_env():
+    venv = TrackingVectorEnv(3)
+    sync = gym.make_vec("annav/Tracking-v0", 3, vectorization_mode="sync")
+    for env in (venv, sync):
+        env.reset(seed=0)
+    _, _, _, _, mine = venv.step(np.full((3, 2), 5.0))
+    _, _, _, _, theirs = sync.step(np.full((3, 2), 5.0))
+    assert {k for k in mine if k.startswith("_")} == {k for k in theirs if k.startswith("_")}
+    assert all(mine[f"_{k}"].dtype == bool and mine[f"_{k}"].all() for k in mine if k[0] != "_")
+
+
+@pytest.mark.parametrize(
+    "make",
+    [lambda: gym.make_vec("annav/Tracking-v0", 2, vectorization_mode="sync"),
+     lambda: make_vec_env("annav/Tracking-v0", 2),
+     lambda: VecNormalize(make_vec_env("annav/Tracking-v0", 2)),
+     lambda: SB3TrackingVecEnv(2), lambda: TrackingVectorEnv(2)],
+    ids=["sync", "dummy", "vecnormalize", "sb3-adapter", "vector"],
+)  # fmt: skip
+def test_agent_context_from_vector_envs(make):
+    ctx = AgentContext.from_env(make())
+    assert ctx == AgentContext.from_env(gym.make("annav/Tracking-v0"))
+
+
+def test_a_vector_env_renders_a_chosen_robot_as_the_single_env_renders_it():
+    venv = TrackingVectorEnv(3, render_mode="rgb_array", render_robot=2)
+    single = gym.make("annav/Tracking-v0", render_mode="rgb_array")
+    venv.reset(seed=0)
+    single.reset(seed=2)  # robot i of the vector env is the single env seeded 0 + i
+    actions = np.random.default_rng(0).uniform(2.0, 8.0, (20, 2))
+    for a in actions:
+        venv.step(np.tile(a, (3, 1)))
+        single.step(a)
+    frame = venv.render()
+    assert frame.shape == (600, 600, 3) and frame.std() > 0
+    np.testing.assert_array_equal(frame, single.render())
+    with pytest.raises(ValueError, match="render_robot"):
+        TrackingVectorEnv(3, render_mode="rgb_array", render_robot=3)
