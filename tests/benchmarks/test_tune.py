@@ -80,7 +80,7 @@ def test_shipped_tuned_records_carry_their_command(name):
     record = load_tuned(agent)
     assert record.command.startswith(f"annav-bench tune --agent {agent}")
     assert set(record.params) <= set(SEARCH_SPACES[agent])
-    assert registry.get_spec(name).default is False
+    assert registry.get_spec(name).default is True  # the headline table compares them
 
 
 def test_cli_tune_writes_the_record_with_its_command(tmp_path, capsys):
