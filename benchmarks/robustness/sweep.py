@@ -2,9 +2,9 @@
 
 Each evaluated point is an ordinary episode of the benchmark: a
 :class:`~benchmarks.scenarios.Scenario` whose environment is the base environment with one
-axis at one grid magnitude (:func:`point_scenario`), run by
-:func:`benchmarks.run.worker.run_task` through the local backend
-(:func:`benchmarks.run.local.execute`) and written as an
+axis at one grid magnitude (:func:`point_scenario`), run through the local backend
+(:func:`benchmarks.run.backends.execute_jobs` with a
+:class:`~benchmarks.run.local.LocalBackend`, as the grid runner does) and written as an
 :class:`~benchmarks.results.EpisodeRecord` (with its series) into a
 :class:`~benchmarks.results.RunDir`, which takes its lock, checks its manifest, repairs what
 a kill left and refuses to mix records of other code or other definitions.
@@ -36,7 +36,8 @@ from benchmarks.registry import get_spec
 from benchmarks.results import EpisodeRecord, Key, RunDir, code_version
 from benchmarks.robustness.axes import Axis
 from benchmarks.robustness.search import SearchResult, margin, next_index
-from benchmarks.run.local import execute
+from benchmarks.run.backends import execute_jobs
+from benchmarks.run.local import LocalBackend
 from benchmarks.run.plan import Job, Task, cell_definition
 from benchmarks.run.worker import run_task
 from benchmarks.scenarios import JITTER, Scenario
@@ -259,7 +260,7 @@ def run_sweep(
                 if not wanted:
                     break
                 jobs: list[Job] = sorted(wanted.values(), key=lambda t: _cost(t.agent))
-                for records in execute(jobs, run.path, n_workers, code):
+                for records in execute_jobs(LocalBackend(n_workers), jobs, run.path, code):
                     for record in records:
                         run.append(record)
                         done[record.key] = record

@@ -18,13 +18,7 @@ from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from functools import partial
-from pathlib import Path
 from typing import TypeVar
-
-from benchmarks.results import EpisodeRecord
-from benchmarks.run.plan import Job
-from benchmarks.run.worker import run_job
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -146,18 +140,3 @@ class LocalBackend:
 
     def close(self) -> None:
         """Nothing to release (each :meth:`map_unordered` owns its pool)."""
-
-
-def execute(
-    jobs: list[Job], run_dir: Path, workers: int, code: str, start_method: str | None = None
-) -> Iterator[list[EpisodeRecord]]:
-    """Yield the records of each job as it completes (at most ``workers`` processes).
-
-    The workers write the jobs' series files into ``run_dir`` (this machine's file
-    system). One worker, or a single job, runs in this process. ``code`` is the driver's
-    code version, written into every record.
-    """
-    for _, records in LocalBackend(workers).map_unordered(
-        partial(run_job, run_dir=run_dir, code=code), jobs
-    ):
-        yield records

@@ -121,10 +121,3 @@ def run_group(
         for record, series in outputs:
             RunDir(run_dir).write_series(record.key, series)
     return [record for record, _ in outputs]
-
-
-def run_job(job: Job, run_dir: Path | None = None, code: str | None = None) -> list[EpisodeRecord]:
-    """Run one job (an episode or a group of them); write its series; return its records."""
-    if isinstance(job, Task):
-        return [run_task(job, run_dir, code)]
-    return run_group(job, run_dir, code)
