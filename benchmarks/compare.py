@@ -9,9 +9,10 @@ that the shared scenarios are defined identically and the episode length is the 
 ``annav-bench compare RUN_DIR`` prints and writes the tables (into ``RUN_DIR/compare``).
 
 ``tests/benchmarks/test_compare.py`` reruns a sample of reference cells and checks that
-they are still bitwise equal, so the shipped results cannot go stale silently: a change
-that moves them fails that test until the reference is made again (:func:`ship_reference`,
-``annav-bench reference RUN_DIR``).
+they still agree (bitwise on the CPU that made them; to 1e-4 relative across x86-64 CPUs,
+whose SIMD math paths differ in the last bit), so the shipped results cannot go stale
+silently: a change that moves them fails that test until the reference is made again
+(:func:`ship_reference`, ``annav-bench reference RUN_DIR``).
 """
 
 from __future__ import annotations

@@ -33,13 +33,22 @@ def test_the_reference_is_the_default_run_of_the_test_split():
         assert config["scenario_definitions"][name] == scenarios.get(name).describe()
 
 
+# Bitwise on the CPU that made the reference; across x86-64 CPUs (AVX-512 vs AVX2) the SIMD
+# paths of numpy's and torch's math functions differ in the last bit, which a closed loop of
+# 1500 steps amplifies (measured: up to 3.2e-6 relative, on a small slip metric of `ppo`).
+# A change of the code moves metrics by far more than this tolerance.
+RERUN_RTOL = 1e-4
+
+
 @pytest.mark.parametrize("key", SAMPLE, ids=["-".join(map(str, k)) for k in SAMPLE])
-def test_sampled_reference_cells_rerun_bitwise(key):
+def test_sampled_reference_cells_rerun(key):
     agent, name, seed = key
     shipped = reference()[key]
     got = run_task(Task(agent, scenarios.get(name), seed, scenarios.get(name).steps))
-    assert got.metrics == shipped.metrics and got.steps == shipped.steps
-    assert got.cell_hash == shipped.cell_hash
+    assert got.steps == shipped.steps and got.cell_hash == shipped.cell_hash
+    assert got.metrics.keys() == shipped.metrics.keys()
+    for metric, value in shipped.metrics.items():
+        assert got.metrics[metric] == pytest.approx(value, rel=RERUN_RTOL, abs=1e-12), metric
 
 
 def test_compare_puts_a_new_agent_beside_the_reference(tmp_path, capsys):
