@@ -53,7 +53,9 @@ class RayBackend:
         max_retries: How many more times a task whose worker died runs.
         runtime_env: Ray runtime environment of the calls (e.g. ``{"env_vars": ...}``,
             ``{"working_dir": ...}``); ``None``: the workers' own.
-        start_s: Filled in with the seconds :func:`ray.init` took (``0`` if Ray was up).
+
+    Attributes:
+        start_s: The seconds :func:`ray.init` took (``0`` if Ray was up).
 
     Raises:
         ValueError: Ray is not installed (names the pip extra), ``num_cpus`` with an
