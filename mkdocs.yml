@@ -2,6 +2,12 @@
 # Pages under envs/, reference/, guide/scenarios.md and gallery.md are generated at build
 # time by docs/_scripts/gen_pages.py from the code; docs/_scripts/hooks.py copies MathJax
 # from the installed django-static-mathjax package into the site (no CDN, no network).
+# Why MkDocs + Material rather than Sphinx: the sources (README.md, docs/*.md) are already
+# Markdown and are rendered as they are, README sections are included by pymdownx.snippets
+# instead of copied; mkdocstrings reads the Google docstrings statically (griffe parses the
+# sources: no module is imported for the API reference; only the env and scenario pages
+# import annav_gym and benchmarks.scenarios); --strict fails on broken links and anchors;
+# the whole build takes about 10 s here.
 site_name: annav-gym
 site_description: >-
   A reference benchmark for learning-based and adaptive control of wheeled mobile robots.

@@ -3,7 +3,7 @@
 * ``v1``: the first wave's 14 scenarios (nominal references, the paper's fig. 6 cases,
   parametric perturbations, noise, pushes, mid-episode changes).
 * ``v2``: a ``tune`` split (8 scenarios inside the training distribution, for RL model
-  selection and gain tuning) and a ``test`` split (10 scenarios no agent sees while it is
+  selection and gain tuning) and a ``test`` split (11 scenarios no agent sees while it is
   built: held-out reference families, speeds up to 1 m/s, perturbations beyond the
   training ranges). Headline tables use ``v2`` ``test``.
 
