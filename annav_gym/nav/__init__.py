@@ -1,0 +1,1 @@
+"""Navigation among obstacles: maps, occupancy grids and the navigation environments."""
