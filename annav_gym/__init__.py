@@ -29,4 +29,18 @@ for _env_id, _kwargs in _IDS.items():
             kwargs=_kwargs,
         )
 
+# Navigation-v0 is NavigationConfig() itself; the env truncates at config.episode_steps.
+_NAV_IDS: dict[str, dict[str, object]] = {
+    "annav/Navigation-v0": {},
+    "annav/NavigationRandom-v0": {"randomize": True},
+}
+for _env_id, _kwargs in _NAV_IDS.items():
+    if _env_id not in registry:
+        register(
+            id=_env_id,
+            entry_point="annav_gym.nav.env:NavigationEnv",
+            vector_entry_point="annav_gym.nav.vector:NavigationVectorEnv",
+            kwargs=_kwargs,
+        )
+
 __all__ = ["EPISODE_STEPS", "__version__"]

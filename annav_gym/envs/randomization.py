@@ -92,6 +92,11 @@ def sample_episode(
     trajectory = sample_trajectory(rng, _uniform(rng, cfg.speed_mps))
     p, h = cfg.offset_position_m, cfg.offset_heading_rad
     offset = np.array([rng.uniform(-p, p), rng.uniform(-p, p), rng.uniform(-h, h)])
+    return trajectory, offset, sample_perturbations(rng, cfg)
+
+
+def sample_perturbations(rng: np.random.Generator, cfg: RandomizationConfig) -> Perturbations:
+    """Draw one episode's perturbations: parameter offsets, then noise, then a push."""
     offsets = ParameterOffsets(
         payload_kg=_uniform(rng, cfg.payload_kg),
         resistance_scale=_uniform(rng, cfg.resistance_scale),
@@ -111,4 +116,4 @@ def sample_episode(
                 direction_rad=float(rng.uniform(-math.pi, math.pi)),
             ),
         )
-    return trajectory, offset, Perturbations(offsets=offsets, pushes=pushes, noise=noise)
+    return Perturbations(offsets=offsets, pushes=pushes, noise=noise)

@@ -74,6 +74,8 @@ class DiffDriveWorld:
         n_robots: Number of robots when ``robots`` is a single parameter set.
         physics_dt: Physics substep [s].
         walls: Static wall segments (shared by all robots).
+        collision_shapes: Give the robots their footprint shapes even without walls (for
+            obstacles added to :attr:`space` later, e.g. by the navigation env).
     """
 
     def __init__(
@@ -82,6 +84,7 @@ class DiffDriveWorld:
         n_robots: int = 1,
         physics_dt: float = 0.005,
         walls: Sequence[Wall] = (),
+        collision_shapes: bool = False,
     ) -> None:
         if isinstance(robots, RobotParams):
             if n_robots < 1:
@@ -104,7 +107,7 @@ class DiffDriveWorld:
             body = pymunk.Body(prm.chassis.mass_kg, prm.chassis.yaw_inertia_kgm2)
             self.space.add(body)
             shape = self._footprint(body, prm)
-            if walls:
+            if walls or collision_shapes:
                 self.space.add(shape)
             self.bodies.append(body)
             self._shapes[shape] = k
@@ -114,6 +117,9 @@ class DiffDriveWorld:
             seg.friction = 0.5
             self.space.add(seg)
         self.walls = tuple(walls)
+        self.collision_shapes = bool(collision_shapes)
+        if collision_shapes:  # the static body joins the Space now: BodyIO's set is final
+            _ = self.space.static_body
         self.space.on_collision(ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, begin=self._on_hit)
 
         self.prm = np.stack([derive_row(p, self.physics_dt) for p in self.params])
@@ -140,6 +146,7 @@ class DiffDriveWorld:
             "params": self.params,
             "physics_dt": self.physics_dt,
             "walls": self.walls,
+            "collision_shapes": self.collision_shapes,
             "bodies": bodies,
             "wheel": self.wheel,
             "diag": self.diag,
@@ -149,7 +156,11 @@ class DiffDriveWorld:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         DiffDriveWorld.__init__(
-            self, state["params"], physics_dt=state["physics_dt"], walls=state["walls"]
+            self,
+            state["params"],
+            physics_dt=state["physics_dt"],
+            walls=state["walls"],
+            collision_shapes=state.get("collision_shapes", False),
         )
         for body, (pos, angle, vel, omega) in zip(self.bodies, state["bodies"], strict=True):
             body.position, body.angle, body.velocity, body.angular_velocity = pos, angle, vel, omega
