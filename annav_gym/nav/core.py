@@ -39,6 +39,8 @@ RESET_OPTIONS = ("map", "perturbations")
 _TERMS = tuple(OUT[f"r_{name}"] for name in REWARD_TERMS)
 _POSE, _ETA = slice(OUT["x_m"], OUT["theta_rad"] + 1), slice(OUT["v_mps"], OUT["w_radps"] + 1)
 _REWARD, _CLEAR, _DIST = OUT["reward"], OUT["clearance_m"], OUT["goal_dist_m"]
+_GOAL = OUT["goal_reached"]
+assert _TERMS == tuple(range(len(REWARD_TERMS)))  # the terms are the first columns
 
 
 def draw_episode(
@@ -136,7 +138,7 @@ class NavCore:
             events.apply_due(self.task.step_index, self.world.set_params, self.world.push)
         if n_clipped and clipped is not None:
             self.clipped_total += clipped
-        self.task.dist_prev[:] = self.task.out[:, _DIST]
+        np.copyto(self.task.dist_prev, self.task.out[:, _DIST])
         self.u_prev = self.u_applied
         self.u_applied = u
         volts = events.delayed_volts(u, self.task.step_index) if events.delayed else u
@@ -153,7 +155,8 @@ class NavCore:
                 observations and generators are untouched.
         """
         noise = self.events.draw_noise(redraw) if self.events.noisy else self.events.noise
-        self.task.draw_range_noise(range(self.n) if redraw is None else list(redraw), self.rngs)
+        if self.task.sensor.noisy:
+            self.task.draw_range_noise(range(self.n) if redraw is None else redraw, self.rngs)
         self.kin = self.world.kinematics()
         return self.task.observe(self.kin, self.world.wheel, noise, self.u_applied, self.u_prev,
                                  self.scene, self.world.collided)  # fmt: skip
@@ -161,16 +164,15 @@ class NavCore:
     def info(self, i: int, clipped: int = 0) -> dict[str, Any]:
         """The ``info`` dict of robot ``i`` (fresh values, safe to keep)."""
         o = self.task.out[i]
+        v = o.tolist()
         return {
-            "time_s": float(self.task.step_index[i] * self.control_dt),
+            "time_s": float(self.task.step_index[i]) * self.control_dt,
             "pose": o[_POSE].copy(), "eta": o[_ETA].copy(),
-            "collided": bool(self.world.collided[i]),
-            "goal_reached": bool(o[OUT["goal_reached"]] > 0),
-            "goal_dist_m": float(o[_DIST]), "clearance_m": float(o[_CLEAR]),
+            "collided": bool(self.world.collided[i]), "goal_reached": v[_GOAL] > 0.0,
+            "goal_dist_m": v[_DIST], "clearance_m": v[_CLEAR],
             "ranges_m": self.task.ranges_true[i].copy(),
-            "reward_terms": {name: float(o[c]) for name, c in zip(REWARD_TERMS, _TERMS,
-                                                                  strict=True)},
-            "reward": float(o[_REWARD]),
+            "reward_terms": dict(zip(REWARD_TERMS, v[: len(REWARD_TERMS)], strict=True)),
+            "reward": v[_REWARD],
             "electrical_energy_j": float(self.world.diag[i, DIAG_ENERGY_IN]),
             "applied_voltage_v": self.u_applied[i].copy(),
             "clipped_actions": int(clipped), "clipped_actions_total": int(self.clipped_total[i]),
@@ -183,7 +185,7 @@ class NavCore:
             "time_s": self.task.step_index * self.control_dt,
             "pose": o[:, _POSE].copy(), "eta": o[:, _ETA].copy(),
             "collided": self.world.collided.copy(),
-            "goal_reached": o[:, OUT["goal_reached"]] > 0,
+            "goal_reached": o[:, _GOAL] > 0,
             "goal_dist_m": o[:, _DIST].copy(), "clearance_m": o[:, _CLEAR].copy(),
             "ranges_m": self.task.ranges_true.copy(),
             "reward_terms": {name: o[:, c].copy() for name, c in zip(REWARD_TERMS, _TERMS,

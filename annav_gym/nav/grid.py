@@ -114,11 +114,15 @@ def occupancy_grid(
 def connected(nav_map: _Map, robot_radius_m: float, resolution_m: float = 0.05) -> bool:
     """Whether a disc of ``robot_radius_m`` can move from the map's start to its goal.
 
-    Checked on the grid inflated by ``robot_radius_m`` plus half a cell (so that the
-    straight moves between free cell centres keep the radius too), with 4-connected free
-    cells (an 8-connected path without corner cutting is one of these).
+    Checked with 4-connected free cells (an 8-connected path without corner cutting is
+    one of these) of the grid inflated by ``robot_radius_m + resolution_m``. A path of
+    free cell centres then keeps ``robot_radius_m + resolution_m / 2`` along its straight
+    moves (the clearance is 1-Lipschitz), so start and goal are also connected on any grid
+    of resolution ``h <= resolution_m / sqrt(2)`` inflated by ``robot_radius_m``: the cells
+    of that grid the path crosses (4-connected: the moves are axis-aligned) have their
+    centres within ``h / sqrt(2) <= resolution_m / 2`` of it.
     """
-    grid = occupancy_grid(nav_map, resolution_m, robot_radius_m + 0.5 * resolution_m)
+    grid = occupancy_grid(nav_map, resolution_m, robot_radius_m + resolution_m)
     labels, _ = ndimage.label(~grid.occupied)
     start = grid.cell_of(*nav_map.start[:2])
     goal = grid.cell_of(*nav_map.goal)

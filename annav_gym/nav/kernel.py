@@ -170,7 +170,7 @@ def observe(
     quads: np.ndarray,
     quad_disc: np.ndarray,
     n_quads: np.ndarray,
-    beam_angles: np.ndarray,
+    beam_dirs: np.ndarray,
     const: np.ndarray,
     range_noise: np.ndarray,
     collided: np.ndarray,
@@ -194,7 +194,7 @@ def observe(
         quads: (N, KQ, 8) convex quads, CCW vertices [m].
         quad_disc: (N, KQ, 3) bounding disc of each quad [m].
         n_quads: (N,) number of quads.
-        beam_angles: (B,) beam directions relative to the heading [rad].
+        beam_dirs: (B, 2) cosine and sine of the beam directions relative to the heading.
         const: (N, len(CONST_FIELDS)) constants.
         range_noise: (N, B) additive range noise [m]; NaN marks a dropped beam.
         collided: (N,) bool, the robot touched an obstacle this episode.
@@ -204,7 +204,7 @@ def observe(
         out: (N, N_OUT) output (:data:`OUT_FIELDS`).
         ranges_true: (N, B) output, noise-free ranges [m].
     """
-    n_beams = beam_angles.shape[0]
+    n_beams = beam_dirs.shape[0]
     fp = np.empty(8)
     for i in range(kin.shape[0]):
         k = const[i]
@@ -214,8 +214,8 @@ def observe(
         # ---- range sensor (true pose): cull primitives out of reach, then cast every beam
         ox, oy = x + c * k[4], y + s * k[4]
         for b in range(n_beams):
-            a = th + beam_angles[b]
-            dx, dy = math.cos(a), math.sin(a)
+            cb, sb = beam_dirs[b, 0], beam_dirs[b, 1]
+            dx, dy = c * cb - s * sb, s * cb + c * sb
             best = min(r_max, ray_bounds(ox, oy, dx, dy, bounds[i]))
             for j in range(n_circles[i]):
                 q = circles[i, j]

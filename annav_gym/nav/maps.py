@@ -179,6 +179,9 @@ LEVELS: dict[str, Level] = {
 """The difficulty levels: denser obstacles and narrower passages from easy to hard."""
 
 _WALL_RADIUS_M = 0.05
+SOLVABLE_RESOLUTION_M = 0.1
+"""Grid of :func:`random_map`'s solvability check [m]; by :func:`~annav_gym.nav.grid.connected`
+its maps are connected on every grid of resolution <= 0.07 m inflated by the robot radius."""
 
 
 def _draw_obstacle(
@@ -189,31 +192,45 @@ def _draw_obstacle(
     goal: tuple[float, ...],
 ) -> Obstacle:
     x0, y0, x1, y1 = bounds
-    if rng.uniform() < level.on_path_fraction:  # near the straight line start -> goal
-        t, off = float(rng.uniform(0.15, 0.85)), float(rng.normal(0.0, 0.8))
+    u = rng.random(8).tolist()  # one draw of every number the obstacle needs
+
+    def between(k: int, lo: float, hi: float) -> float:
+        return lo + (hi - lo) * u[k]
+
+    if u[0] < level.on_path_fraction:  # near the straight line start -> goal
+        t, off = between(1, 0.15, 0.85), between(2, -1.2, 1.2)
         dx, dy = goal[0] - start[0], goal[1] - start[1]
         norm = math.hypot(dx, dy)
         x = min(x1, max(x0, start[0] + t * dx - off * dy / norm))
         y = min(y1, max(y0, start[1] + t * dy + off * dx / norm))
     else:
-        x, y = float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
-    kind = rng.uniform()
-    size = float(rng.uniform(*level.size_m))
-    angle = float(rng.uniform(-math.pi, math.pi))
-    if kind < level.wall_fraction:
-        half = 0.5 * float(rng.uniform(*level.wall_length_m))
+        x, y = between(1, x0, x1), between(2, y0, y1)
+    size, angle = between(4, *level.size_m), between(5, -math.pi, math.pi)
+    if u[3] < level.wall_fraction:
+        half = 0.5 * between(6, *level.wall_length_m)
         c, s = half * math.cos(angle), half * math.sin(angle)
         return Segment(x - c, y - s, x + c, y + s, _WALL_RADIUS_M)
-    if kind < level.wall_fraction + 0.5 * (1.0 - level.wall_fraction):
+    if u[3] < level.wall_fraction + 0.5 * (1.0 - level.wall_fraction):
         return Circle(x, y, size)
-    return Box(x, y, size, size * float(rng.uniform(0.4, 1.0)), angle)
+    return Box(x, y, size, size * between(7, 0.4, 1.0), angle)
+
+
+def _clear_of(obstacle: Obstacle, point: tuple[float, ...], keep_m: float) -> bool:
+    """Whether ``obstacle`` keeps more than ``keep_m`` from ``point`` (bounding disc first)."""
+    cx, cy = obstacle.centre
+    if math.hypot(point[0] - cx, point[1] - cy) - obstacle.bounding_radius_m > keep_m:
+        return True
+    return obstacle.distance(point[0], point[1]) > keep_m
 
 
 def _gap_lower_bound(a: Obstacle, b: Obstacle) -> float:
     """A lower bound of the distance between two shapes' surfaces [m]."""
-    return max(
-        a.distance(*b.centre) - b.bounding_radius_m, b.distance(*a.centre) - a.bounding_radius_m
-    )
+    (ax, ay), (bx, by) = a.centre, b.centre
+    discs = math.hypot(ax - bx, ay - by) - a.bounding_radius_m - b.bounding_radius_m
+    if discs >= 1.0:  # far apart: the bounding discs' gap is enough (and cheap)
+        return discs
+    return max(discs, a.distance(bx, by) - b.bounding_radius_m,
+               b.distance(ax, ay) - a.bounding_radius_m)  # fmt: skip
 
 
 def random_map(
@@ -233,7 +250,8 @@ def random_map(
     of the shorter side apart, the start heading within 60 degrees of the goal's
     direction; obstacles keep ``robot_radius_m + 0.25`` m from both and
     ``level.min_gap_m`` from each other. A draw whose start and goal are not connected on
-    the grid inflated by ``robot_radius_m`` (plus half a cell) is drawn again.
+    the grid inflated by ``robot_radius_m`` (:func:`~annav_gym.nav.grid.connected` on the
+    :data:`SOLVABLE_RESOLUTION_M` grid) is drawn again.
 
     Args:
         rng: The only source of randomness (same state, same map).
@@ -265,14 +283,14 @@ def random_map(
         for _ in range(int(rng.integers(level.n_obstacles[0], level.n_obstacles[1] + 1))):
             for _attempt in range(40):
                 obstacle = _draw_obstacle(rng, level, bounds, start, goal)
-                if (obstacle.distance(*start[:2]) > keep_m and obstacle.distance(*goal) > keep_m
+                if (_clear_of(obstacle, start, keep_m) and _clear_of(obstacle, goal, keep_m)
                         and all(_gap_lower_bound(obstacle, o) >= level.min_gap_m
                                 for o in obstacles)):  # fmt: skip
                     obstacles.append(obstacle)
                     break
         moving = _draw_moving(rng, bounds, start, n_moving, moving_speed_mps)
         nav_map = NavMap(bounds, tuple(obstacles), start, goal, goal_radius_m, difficulty, moving)
-        if connected(nav_map, robot_radius_m):
+        if connected(nav_map, robot_radius_m, SOLVABLE_RESOLUTION_M):
             return nav_map
     raise ValueError(f"no solvable {difficulty!r} map in {max_tries} draws for size {size_m!r}")
 

@@ -77,6 +77,7 @@ class Scene:
         self.quad_disc = np.zeros((n, 4, 3))
         self.n_quads = np.zeros(n, dtype=np.int64)
         self.moving = [np.zeros((0, 5)) for _ in range(n)]  # [x, y, r, vx, vy] per disc
+        self.any_moving = False
         self._moving_shapes: list[list[pymunk.Circle]] = [[] for _ in range(n)]
         self._shapes: list[list[pymunk.Shape]] = [[] for _ in range(n)]
         self._owner: dict[pymunk.Shape, int] = {}
@@ -128,6 +129,7 @@ class Scene:
         discs, quads = primitives(nav_map.obstacles)
         moving = np.array([(m.x_m, m.y_m, m.radius_m, m.vx_mps, m.vy_mps) for m in nav_map.moving])
         self.moving[i] = moving.reshape(-1, 5)
+        self.any_moving = any(len(m) for m in self.moving)
         for m in nav_map.moving:
             shape = pymunk.Circle(static, m.radius_m, (m.x_m, m.y_m))
             self._add(i, shape)
@@ -149,6 +151,8 @@ class Scene:
 
     def advance(self, dt: float, rows: range | list[int] | None = None) -> None:
         """Move every robot's moving discs by ``dt`` [s] (reflected at its bounds)."""
+        if not self.any_moving:
+            return
         for i in range(self.world.n) if rows is None else rows:
             m = self.moving[i]
             if not len(m):

@@ -8,6 +8,7 @@ the footprint's clearance, the observation, the bounded reward terms and the goa
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -72,6 +73,7 @@ class NavTask:
         self.high = np.array([f[3] for f in self.fields], dtype=np.float32)
         self.index = {name: k for k, (name, *_) in enumerate(self.fields)}
         self.beam_angles = self.sensor.angles()
+        self.beam_dirs = np.stack([np.cos(self.beam_angles), np.sin(self.beam_angles)], axis=1)
         w = config.reward
         values = {
             "radius_nominal_m": nominal.wheel.radius_m, "track_nominal_m": nominal.wheel.track_m,
@@ -102,7 +104,7 @@ class NavTask:
         self.step_index[i] = 0
         self.dist_prev[i] = math.hypot(scene.goal[i, 0] - x, scene.goal[i, 1] - y)
 
-    def draw_range_noise(self, rows: list[int] | range, rngs: list[np.random.Generator]) -> None:
+    def draw_range_noise(self, rows: Sequence[int], rngs: list[np.random.Generator]) -> None:
         """New range noise for robots ``rows`` from their generators (nothing if noiseless)."""
         if self.sensor.noisy:
             for i in rows:
@@ -122,7 +124,7 @@ class NavTask:
         obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
         kernel.observe(kin, wheel, noise, u_now, u_prev, scene.goal, scene.bounds, scene.circles,
                        scene.n_circles, scene.quads, scene.quad_disc, scene.n_quads,
-                       self.beam_angles, self.const, self.range_noise, collided, self.dist_prev,
+                       self.beam_dirs, self.const, self.range_noise, collided, self.dist_prev,
                        obs, self.out, self.ranges_true)  # fmt: skip
         return obs
 

@@ -16,24 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from benchmarks.perf.timing import Measurement, format_table, rate
-
-
-def _env_stepper(env_id: str, seed: int, n_actions: int = 4096) -> Callable[[], None]:
-    """A closure stepping ``env_id`` with pre-drawn random actions, resetting when done."""
-    env = gym.make(env_id)
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    actions = [env.action_space.sample() for _ in range(n_actions)]
-    state = {"k": 0}
-
-    def step() -> None:
-        k = state["k"] = (state["k"] + 1) % n_actions
-        _, _, terminated, truncated, _ = env.step(actions[k])
-        if terminated or truncated:
-            env.reset()
-
-    step()
-    return step
+from benchmarks.perf.timing import env_stepper as _env_stepper
 
 
 def measure_env(target_s: float = 0.4, repeats: int = 5, seed: int = 0) -> list[Measurement]:
@@ -122,6 +105,12 @@ def _agent_batched() -> list[Measurement]:
     return measure_agent_batched()
 
 
+def _nav() -> list[Measurement]:
+    from benchmarks.perf.nav import measure_nav
+
+    return measure_nav()
+
+
 def _ppo() -> list[Measurement]:
     from benchmarks.perf.vector import measure_ppo
 
@@ -135,6 +124,7 @@ SUITES: dict[str, Callable[[], list[Measurement]]] = {
     "vector": _vector,
     "agent-batched": _agent_batched,
     "ppo": _ppo,
+    "nav": _nav,
 }
 """Named measurement groups of :func:`main`."""
 

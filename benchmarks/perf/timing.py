@@ -12,6 +12,8 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import gymnasium as gym
+
 
 @dataclass(frozen=True)
 class Measurement:
@@ -54,6 +56,24 @@ def rate(
             step()
         rates.append(units * calls / (time.perf_counter() - t0))
     return statistics.median(rates), (min(rates), max(rates))
+
+
+def env_stepper(env_id: str, seed: int, n_actions: int = 4096) -> Callable[[], None]:
+    """A closure stepping ``env_id`` with pre-drawn random actions, resetting when done."""
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(n_actions)]
+    state = {"k": 0}
+
+    def step() -> None:
+        k = state["k"] = (state["k"] + 1) % n_actions
+        _, _, terminated, truncated, _ = env.step(actions[k])
+        if terminated or truncated:
+            env.reset()
+
+    step()
+    return step
 
 
 def format_table(rows: Sequence[Measurement]) -> str:
