@@ -12,6 +12,7 @@ ignored (``arbiter.process_collision = False``), one with its own sets ``collide
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pymunk
@@ -83,6 +84,18 @@ class Scene:
         self._owner: dict[pymunk.Shape, int] = {}
         self._robot_of = world._shapes
         world.space.on_collision(ROBOT_COLLISION_TYPE, OBSTACLE_COLLISION_TYPE, begin=self._on_hit)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The world, the maps and the moving discs' state (pymunk shapes are rebuilt)."""
+        return {"world": self.world, "maps": self.maps, "moving": self.moving}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        Scene.__init__(self, state["world"])
+        for i, nav_map in enumerate(state["maps"]):
+            if nav_map is not None:
+                self.set_map(i, nav_map)
+                self.moving[i] = state["moving"][i]
+                self.advance(0.0, [i])  # (places the shapes and discs where they were)
 
     def _on_hit(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         a, b = arbiter.shapes

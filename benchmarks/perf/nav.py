@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import statistics
+from typing import Any
 
 import gymnasium as gym
 
@@ -27,6 +28,7 @@ def measure_nav(target_s: float = 0.4, repeats: int = 5, seed: int = 0) -> list[
     beams = gym.make(env_id).unwrapped.config.n_beams  # type: ignore[attr-defined]
     ratios = [a / b for a, b in zip(ours_rates, peer_rates, strict=True)]
     return [
+        *measure_ray_casters(),
         Measurement(
             f"{env_id} env.step ({beams} beams)",
             o,
@@ -35,3 +37,43 @@ def measure_nav(target_s: float = 0.4, repeats: int = 5, seed: int = 0) -> list[
         ),
         Measurement("Pendulum-v1 env.step", p, (min(peer_rates), max(peer_rates)), "peer"),
     ]
+
+
+def measure_ray_casters(
+    target_s: float = 0.3, repeats: int = 3, seed: int = 1
+) -> list[Measurement]:
+    """The range sensor two ways on one medium map: the numba kernel and pymunk queries.
+
+    The kernel row is the whole observation (32 beams, clearance, reward terms); the pymunk
+    row casts the same 32 beams with ``Space.segment_query_first`` (the same ranges to
+    1e-9 but where a beam grazes a wall's end cap: pymunk then reports the flat face).
+    """
+    import math
+
+    import numpy as np
+    import pymunk
+
+    import annav_gym  # noqa: F401
+
+    env: Any = gym.make("annav/Navigation-v0").unwrapped
+    _, info = env.reset(seed=seed)
+    core, (x, y, th) = env.core, info["pose"]
+    reach, no_robots = env.config.beam_range_m, pymunk.ShapeFilter(group=1)
+
+    def pymunk_beams() -> list[float]:
+        out = []
+        for a in env.beam_angles:
+            end = (x + reach * math.cos(th + a), y + reach * math.sin(th + a))
+            hit = core.world.space.segment_query_first((x, y), end, 0.0, no_robots)
+            out.append(reach if hit is None else hit.alpha * reach)
+        return out
+
+    if not np.allclose(pymunk_beams(), info["ranges_m"], atol=0.02):
+        raise RuntimeError("pymunk and the kernel disagree on the ranges")
+    kernel, k_spread = rate(core.observe, target_s=target_s, repeats=repeats)
+    queries, q_spread = rate(pymunk_beams, target_s=target_s, repeats=repeats)  # type: ignore[arg-type]
+    return [
+        Measurement("nav observe: numba kernel, 32 beams", kernel, k_spread,
+                    f"{kernel / queries:.0f}x the pymunk queries"),
+        Measurement("32 beams by pymunk segment_query_first", queries, q_spread, "peer"),
+    ]  # fmt: skip

@@ -218,3 +218,23 @@ def test_step_before_reset_and_bad_actions():
             env.step(bad)
     _, _, _, _, info = env.step(np.array([30.0, 0.0]))
     assert info["clipped_actions"] == 1 and info["applied_voltage_v"][0] == 12.0
+
+
+def test_pickle_round_trip_mid_episode_keeps_obstacles_and_moving_discs():
+    import pickle
+
+    wall = Segment(3.0, 1.0, 3.0, 5.0, radius_m=0.05)
+    disc = MovingCircle(5.0, 1.0, 0.3, 0.0, 0.4)
+    m = NavMap((0, 0, 6, 6), (wall,), (1.0, 3.0, 0.0), (5.0, 5.0), moving=(disc,))
+    env = gym.make("annav/Navigation-v0", map=m)
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step(np.array([5.0, 5.0]))
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(300):
+        a = env.step(np.array([5.0, 5.0]))
+        b = clone.step(np.array([5.0, 5.0]))
+        assert np.array_equal(a[0], b[0]) and a[1:4] == b[1:4]
+        if a[2]:
+            break
+    assert a[2] and b[4]["collided"]  # the clone's wall still stops it

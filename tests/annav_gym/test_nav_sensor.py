@@ -154,3 +154,32 @@ def test_beam_layout():
 def test_bad_sensor_values_raise(kwargs):
     with pytest.raises(ValueError):
         RangeSensor(**kwargs)
+
+
+@pytest.mark.parametrize("difficulty", DIFFICULTIES)
+def test_beams_match_pymunk_segment_queries_along_a_drive(difficulty):
+    import pymunk
+
+    env = gym.make("annav/Navigation-v0", difficulty=difficulty, n_moving=2).unwrapped
+    _, info = env.reset(seed=11)
+    space, reach = env.core.world.space, env.config.beam_range_m
+    disagreements = 0
+    for _ in range(60):
+        _, _, terminated, _, info = env.step(np.array([4.0, 5.0]))
+        x, y, th = info["pose"]
+        for k, a in enumerate(env.beam_angles):
+            end = (x + reach * math.cos(th + a), y + reach * math.sin(th + a))
+            hit = space.segment_query_first((x, y), end, 0.0, pymunk.ShapeFilter(group=1))
+            expected = reach if hit is None else hit.alpha * reach
+            if abs(info["ranges_m"][k] - expected) > 1e-9:
+                # pymunk takes a wall's flat face for the first hit of a beam that grazes
+                # its end cap first: there the exact answer is the sphere-traced one
+                assert isinstance(hit.shape, pymunk.Segment)
+                d = np.array([math.cos(th + a), math.sin(th + a)])
+                traced = sphere_trace(env.nav_map, np.array([x, y]), d, reach)
+                assert info["ranges_m"][k] == pytest.approx(traced, abs=1e-7)
+                assert traced < expected
+                disagreements += 1
+        if terminated:
+            break
+    assert disagreements <= 0.01 * 60 * len(env.beam_angles)  # rare grazing beams only
