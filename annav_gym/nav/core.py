@@ -40,7 +40,9 @@ _TERMS = tuple(OUT[f"r_{name}"] for name in REWARD_TERMS)
 _POSE, _ETA = slice(OUT["x_m"], OUT["theta_rad"] + 1), slice(OUT["v_mps"], OUT["w_radps"] + 1)
 _REWARD, _CLEAR, _DIST = OUT["reward"], OUT["clearance_m"], OUT["goal_dist_m"]
 _GOAL = OUT["goal_reached"]
-assert _TERMS == tuple(range(len(REWARD_TERMS)))  # the terms are the first columns
+# the terms are the first columns, in this order (info() spells them out)
+assert _TERMS == (0, 1, 2, 3, 4) and REWARD_TERMS == ("progress", "goal", "collision", "time",
+                                                      "proximity")  # fmt: skip
 
 
 def draw_episode(
@@ -138,7 +140,10 @@ class NavCore:
             events.apply_due(self.task.step_index, self.world.set_params, self.world.push)
         if n_clipped and clipped is not None:
             self.clipped_total += clipped
-        np.copyto(self.task.dist_prev, self.task.out[:, _DIST])
+        if self.n == 1:
+            self.task.dist_prev[0] = self.task.out[0, _DIST]
+        else:
+            np.copyto(self.task.dist_prev, self.task.out[:, _DIST])
         self.u_prev = self.u_applied
         self.u_applied = u
         volts = events.delayed_volts(u, self.task.step_index) if events.delayed else u
@@ -163,15 +168,15 @@ class NavCore:
 
     def info(self, i: int, clipped: int = 0) -> dict[str, Any]:
         """The ``info`` dict of robot ``i`` (fresh values, safe to keep)."""
-        o = self.task.out[i]
-        v = o.tolist()
+        v = self.task.out[i].tolist()
         return {
             "time_s": float(self.task.step_index[i]) * self.control_dt,
-            "pose": o[_POSE].copy(), "eta": o[_ETA].copy(),
+            "pose": np.array(v[_POSE]), "eta": np.array(v[_ETA]),
             "collided": bool(self.world.collided[i]), "goal_reached": v[_GOAL] > 0.0,
             "goal_dist_m": v[_DIST], "clearance_m": v[_CLEAR],
             "ranges_m": self.task.ranges_true[i].copy(),
-            "reward_terms": dict(zip(REWARD_TERMS, v[: len(REWARD_TERMS)], strict=True)),
+            "reward_terms": {"progress": v[0], "goal": v[1], "collision": v[2], "time": v[3],
+                             "proximity": v[4]},
             "reward": v[_REWARD],
             "electrical_energy_j": float(self.world.diag[i, DIAG_ENERGY_IN]),
             "applied_voltage_v": self.u_applied[i].copy(),

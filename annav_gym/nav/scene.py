@@ -5,8 +5,10 @@ pymunk Space of a :class:`~annav_gym.physics.DiffDriveWorld` as static shapes (c
 boxes as polygons, walls as segments, the arena sides as four segments whose inner surface
 is the bound, moving discs as circles moved every control step) and into the primitive
 arrays of :mod:`annav_gym.nav.kernel`. The robots of a vector env share the Space but each
-touches only its own map: a contact between robot ``k`` and another robot's obstacle is
-ignored (``arbiter.process_collision = False``), one with its own sets ``collided[k]``.
+touches only its own map: robot ``k`` and its obstacles share the shape-filter category
+``k mod 32`` (so pymunk skips most pairs of a robot and another robot's obstacles before
+it tests them), a contact that remains between robot ``k`` and another robot's obstacle
+is ignored (``arbiter.process_collision = False``), one with its own sets ``collided[k]``.
 """
 
 from __future__ import annotations
@@ -49,6 +51,12 @@ def primitives(obstacles: tuple[Obstacle, ...]) -> tuple[list[tuple[float, ...]]
     return discs, quads
 
 
+def _filter(i: int, group: int = 0) -> pymunk.ShapeFilter:
+    """Shape filter of robot ``i``'s shapes: its category bucket, ``i mod 32``."""
+    bit = 1 << (i % 32)
+    return pymunk.ShapeFilter(group=group, categories=bit, mask=bit)
+
+
 def _grow(a: np.ndarray, k: int) -> np.ndarray:
     """``a`` (N, K, ...) with at least ``k`` slots along axis 1 (zero padded)."""
     if a.shape[1] >= k:
@@ -83,6 +91,8 @@ class Scene:
         self._shapes: list[list[pymunk.Shape]] = [[] for _ in range(n)]
         self._owner: dict[pymunk.Shape, int] = {}
         self._robot_of = world._shapes
+        for shape, k in self._robot_of.items():
+            shape.filter = _filter(k, group=shape.filter.group)
         world.space.on_collision(ROBOT_COLLISION_TYPE, OBSTACLE_COLLISION_TYPE, begin=self._on_hit)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -108,6 +118,7 @@ class Scene:
 
     def _add(self, i: int, shape: pymunk.Shape) -> None:
         shape.collision_type = OBSTACLE_COLLISION_TYPE
+        shape.filter = _filter(i)
         shape.friction = 0.5
         self.world.space.add(shape)
         self._shapes[i].append(shape)
