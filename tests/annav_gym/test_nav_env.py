@@ -238,3 +238,15 @@ def test_pickle_round_trip_mid_episode_keeps_obstacles_and_moving_discs():
         if a[2]:
             break
     assert a[2] and b[4]["collided"]  # the clone's wall still stops it
+
+
+def test_visibility_falls_with_difficulty():
+    """BARN's 'average visibility': the mean beam range at the start, over seeds."""
+    from annav_gym.nav.maps import DIFFICULTIES
+
+    def visibility(difficulty):
+        env = gym.make("annav/Navigation-v0", difficulty=difficulty, beam_range_m=10.0)
+        return np.mean([env.reset(seed=s)[1]["ranges_m"].mean() for s in range(25)])
+
+    levels = [visibility(d) for d in DIFFICULTIES]
+    assert levels[0] > levels[1] > levels[2], levels

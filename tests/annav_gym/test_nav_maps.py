@@ -87,15 +87,18 @@ def test_maps_solvable_for_the_inflated_robot(difficulty):
 
 
 def test_difficulty_grading_is_monotone():
+    radius = robot_radius_m(make_robot("pioneer_like"))
+
     def stats(difficulty):
         maps = [random_map(np.random.default_rng(s), difficulty) for s in range(25)]
         density = [occupancy_grid(m, 0.05).occupied.mean() for m in maps]
         count = [len(m.obstacles) for m in maps]
-        return np.mean(density), np.mean(count)
+        free = [(~occupancy_grid(m, 0.05, radius).occupied).mean() for m in maps]
+        return np.mean(density), np.mean(count), -np.mean(free)
 
-    levels = [stats(d) for d in DIFFICULTIES]
-    for (d0, n0), (d1, n1) in zip(levels, levels[1:], strict=False):
-        assert d1 > d0 and n1 > n0
+    levels = np.array([stats(d) for d in DIFFICULTIES])
+    # obstacle density, obstacle count and the robot's lost free space grow with the level
+    assert np.all(np.diff(levels, axis=0) > 0), levels
 
 
 def test_disconnected_map_is_detected():
