@@ -13,6 +13,7 @@ from gymnasium.error import ResetNeeded
 from annav_gym.envs.core import validate_actions
 from annav_gym.nav.config import NavigationConfig, resolve_config
 from annav_gym.nav.core import NavCore, draw_episode
+from annav_gym.nav.grid import robot_radius_m
 from annav_gym.nav.kernel import OUT
 from annav_gym.nav.maps import NavMap
 
@@ -98,8 +99,11 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
 
     The robot stands still at the map's start pose; the map comes from ``np_random``
     (unless fixed), then the perturbations (with ``randomize``). ``reset(options=...)``
-    takes ``map`` (a :class:`~annav_gym.nav.maps.NavMap`) and ``perturbations``. The
-    episode's map is ``info["map"]`` after ``reset`` and ``env.unwrapped.nav_map``.
+    takes ``map`` (a :class:`~annav_gym.nav.maps.NavMap`) and ``perturbations`` (what
+    they replace is drawn all the same, so the generator's stream does not depend on the
+    options). The episode's map is ``info["map"]`` after ``reset`` and
+    ``env.unwrapped.nav_map``; ``env.unwrapped.robot_radius_m`` is the radius to inflate
+    its obstacles by (:func:`~annav_gym.nav.grid.robot_radius_m`).
 
     ## Episode End
 
@@ -160,6 +164,7 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
         self.observation_space, self.action_space = single_spaces(self.core)
         self.obs_index = dict(self.core.task.index)
         self.beam_angles = self.core.task.beam_angles.copy()
+        self.robot_radius_m = robot_radius_m(self.nominal)
         self.path_overlay: np.ndarray | None = None
         self._renderer: Any = None
         self._needs_reset = True

@@ -165,8 +165,9 @@ KINDS: dict[str, type[Circle] | type[Box] | type[Segment]] = {
 
 @dataclass(frozen=True)
 class MovingCircle:
-    """A disc moving at constant velocity, reflected at the arena bounds (it passes through
-    static obstacles: only the walls turn it).
+    """A disc moving at constant velocity, reflected at the arena bounds.
+
+    It passes through static obstacles: only the arena walls turn it.
 
     Attributes:
         x_m: Start centre x [m].

@@ -31,6 +31,7 @@ from annav_gym.envs.core import validate_actions
 from annav_gym.nav.config import NavigationConfig, resolve_config
 from annav_gym.nav.core import NavCore, draw_episode
 from annav_gym.nav.env import TRAIL_POINTS, check_path, single_spaces
+from annav_gym.nav.grid import robot_radius_m
 from annav_gym.nav.maps import NavMap
 
 
@@ -91,6 +92,7 @@ class NavigationVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.obs_index = dict(self.core.task.index)
         self.beam_angles = self.core.task.beam_angles.copy()
+        self.robot_radius_m = robot_radius_m(self.nominal)
         self.render_mode, self.render_robot = render_mode, int(render_robot)
         self.trail: deque[tuple[float, float]] = deque(maxlen=TRAIL_POINTS)
         self.path_overlays: list[np.ndarray | None] = [None] * self.num_envs
