@@ -40,8 +40,11 @@ class SB3TrackingVecEnv(VecEnv):
             training distribution of ``annav/TrackingRandom-v0``).
     """
 
+    vector_env_class: Any = TrackingVectorEnv
+    """The native vector env it adapts (a subclass may name another with the same API)."""
+
     def __init__(self, num_envs: int, normalize_actions: bool = True, **env_kwargs: Any) -> None:
-        self.venv = TrackingVectorEnv(
+        self.venv = self.vector_env_class(
             num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs
         )
         self.normalize_actions = normalize_actions

@@ -104,3 +104,21 @@ def test_vector_arguments_and_render():
     with pytest.raises(ValueError):
         venv.set_path_overlay(5, None)
     venv.close()
+
+
+def test_sb3_adapter_runs_ppo_and_reports_terminal_observations():
+    from stable_baselines3 import PPO
+
+    from annav_gym.nav.sb3 import SB3NavigationVecEnv
+
+    venv = SB3NavigationVecEnv(num_envs=2, episode_steps=20, n_beams=8)
+    venv.seed(0)
+    obs = venv.reset()
+    assert obs.shape == (2, 21)
+    infos = []
+    for _ in range(20):
+        venv.step_async(np.zeros((2, 2)))
+        obs, _, dones, infos = venv.step_wait()
+    assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
+    assert all(i["terminal_observation"].shape == (21,) for i in infos)
+    PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0).learn(64)
