@@ -239,7 +239,8 @@ class NavigationVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
 def _with_masks(info: dict[str, Any]) -> dict[str, Any]:
     """Add Gymnasium's ``_key`` masks (which robots have ``key``: all of them, every step)."""
-    n = len(info["time_s"])
+    every = np.ones(len(info["time_s"]), dtype=bool)
+    every.flags.writeable = False  # one read-only mask, shared by the keys of this step
     for key in [k for k in info if not k.startswith("_")]:
-        info[f"_{key}"] = np.ones(n, dtype=bool)
+        info[f"_{key}"] = every
     return info

@@ -27,8 +27,11 @@ def measure_nav(target_s: float = 0.4, repeats: int = 5, seed: int = 0) -> list[
     o, p = statistics.median(ours_rates), statistics.median(peer_rates)
     beams = gym.make(env_id).unwrapped.config.n_beams  # type: ignore[attr-defined]
     ratios = [a / b for a, b in zip(ours_rates, peer_rates, strict=True)]
+    vector = measure_nav_vector()
+    vec_note = f"{vector.steps_per_s / p:.2f}x Pendulum-v1 (robot-steps)"
     return [
         *measure_ray_casters(),
+        Measurement(vector.name, vector.steps_per_s, vector.spread, vec_note),
         Measurement(
             f"{env_id} env.step ({beams} beams)",
             o,
@@ -77,3 +80,25 @@ def measure_ray_casters(
                     f"{kernel / queries:.0f}x the pymunk queries"),
         Measurement("32 beams by pymunk segment_query_first", queries, q_spread, "peer"),
     ]  # fmt: skip
+
+
+def measure_nav_vector(
+    num_envs: int = 64, target_s: float = 0.4, repeats: int = 3, seed: int = 0
+) -> Measurement:
+    """Robot-steps/s of the native vector env (``num_envs`` robots, each on its own map)."""
+    import numpy as np
+
+    import annav_gym  # noqa: F401
+
+    venv: Any = gym.make_vec("annav/Navigation-v0", num_envs=num_envs,
+                             vectorization_mode="vector_entry_point")  # fmt: skip
+    venv.reset(seed=seed)
+    actions = np.random.default_rng(seed).uniform(-12.0, 12.0, (64, num_envs, 2))
+    state = {"k": 0}
+
+    def step() -> None:
+        state["k"] = (state["k"] + 1) % len(actions)
+        venv.step(actions[state["k"]])
+
+    steps, spread = rate(step, units=num_envs, target_s=target_s, repeats=repeats)
+    return Measurement(f"NavigationVectorEnv, {num_envs} robots", steps, spread)
