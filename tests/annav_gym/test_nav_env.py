@@ -250,3 +250,29 @@ def test_visibility_falls_with_difficulty():
 
     levels = [visibility(d) for d in DIFFICULTIES]
     assert levels[0] > levels[1] > levels[2], levels
+
+
+def test_perturbations_act_on_the_robot():
+    from annav_gym.perturbations import ParameterChange, ParameterOffsets, Perturbations, Push
+
+    m = NavMap((0, 0, 8, 6), (), (1.0, 3.0, 0.0), (7.0, 5.0))
+
+    def distance(perturbations):
+        env = gym.make("annav/Navigation-v0", map=m, perturbations=perturbations)
+        env.reset(seed=0)
+        for _ in range(25):
+            *_, info = env.step(np.array([8.0, 8.0]))
+        return info["pose"][0] - 1.0
+
+    nominal = distance(Perturbations())
+    heavy = distance(Perturbations(offsets=ParameterOffsets(payload_kg=9.0)))
+    assert 0 < heavy < nominal  # twice the mass accelerates more slowly
+    late = distance(
+        Perturbations(changes=(ParameterChange(0.2, ParameterOffsets(payload_kg=9.0)),))
+    )
+    assert heavy < late < nominal
+    delayed = distance(Perturbations(actuation_delay_steps=5))
+    assert delayed < nominal
+    pushed = Perturbations(pushes=(Push(time_s=0.0, force_n=40.0, direction_rad=0.0,
+                                        duration_s=0.5),))  # fmt: skip
+    assert distance(pushed) > nominal
