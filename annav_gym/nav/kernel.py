@@ -188,8 +188,8 @@ def observe(
         u_now: (N, 2) command applied this step [V].
         u_prev: (N, 2) the command before [V].
         goal: (N, 3) goal [x m, y m, radius m].
-        bounds: (N, 4) arena [x0, y0, x1, y1] [m].
-        circles: (N, KC, 3) discs [cx, cy, r] [m]; the first ``n_circles[i]`` are used.
+        bounds: (N, 4) arena ``[x0, y0, x1, y1]`` [m].
+        circles: (N, KC, 3) discs ``[cx, cy, r]`` [m]; the first ``n_circles[i]`` are used.
         n_circles: (N,) number of discs.
         quads: (N, KQ, 8) convex quads, CCW vertices [m].
         quad_disc: (N, KQ, 3) bounding disc of each quad [m].
