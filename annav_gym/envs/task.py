@@ -143,6 +143,63 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+@numba.njit(cache=True)
+def tracking_row(
+    table: np.ndarray,
+    now: int,
+    stride: int,
+    points: int,
+    measured: tuple[float, float, float],
+    om_l: float,
+    om_r: float,
+    radius_m: float,
+    track_m: float,
+    u_l: float,
+    u_r: float,
+    bound: np.ndarray,
+    row: np.ndarray,
+) -> None:
+    """One robot's tracking observation (the layout of :func:`observation_fields`).
+
+    The tracking env's kernel and the navigation trackers (``agents.nav``) both build
+    their observations here.
+
+    Args:
+        table: (T, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants.
+        now: Row of the current step; the preview reads rows ``now + j * stride``.
+        stride: Control steps between preview points.
+        points: Number of preview points.
+        measured: Measured pose (x m, y m, theta rad).
+        om_l: Measured left wheel speed [rad/s].
+        om_r: Measured right wheel speed [rad/s].
+        radius_m: Wheel radius the encoders assume [m].
+        track_m: Track width the encoders assume [m].
+        u_l: Command applied this step, left [V].
+        u_r: Command applied this step, right [V].
+        bound: (D,) symmetric bounds the row is clipped to.
+        row: (D,) output.
+    """
+    ref = table[now]
+    xm, ym, thm = measured
+    cm, sm = math.cos(thm), math.sin(thm)
+    dx, dy = ref[0] - xm, ref[1] - ym
+    row[0] = cm * dx + sm * dy
+    row[1] = -sm * dx + cm * dy
+    row[2] = _wrap(ref[2] - thm)
+    row[3], row[4], row[5], row[6] = ref[3], ref[4], ref[5], ref[6]
+    row[7] = 0.5 * radius_m * (om_l + om_r)
+    row[8] = radius_m * (om_r - om_l) / track_m
+    row[9], row[10] = om_l, om_r
+    row[11], row[12] = u_l, u_r
+    for j in range(points):
+        p = table[now + (j + 1) * stride]
+        dx, dy = p[0] - xm, p[1] - ym
+        row[13 + 2 * j] = cm * dx + sm * dy
+        row[14 + 2 * j] = -sm * dx + cm * dy
+    for j in range(row.shape[0]):
+        row[j] = min(bound[j], max(-bound[j], row[j]))
+
+
 # Per-robot constants of the kernel (one float row) and its per-step outputs.
 CONST_FIELDS = (
     "radius_nominal_m",
@@ -204,28 +261,12 @@ def observe(
         dx, dy = ref[0] - x, ref[1] - y
         e_x, e_y, e_th = c * dx + s * dy, -s * dx + c * dy, _wrap(ref[2] - th)
         # measured pose (noisy) -> observed error
-        xm, ym, thm = x + noise[i, 0], y + noise[i, 1], th + noise[i, 2]
-        cm, sm = math.cos(thm), math.sin(thm)
-        dx, dy = ref[0] - xm, ref[1] - ym
-        row = obs[i]  # float32 row; clipped to the bounds below
-        row[0] = cm * dx + sm * dy
-        row[1] = -sm * dx + cm * dy
-        row[2] = _wrap(ref[2] - thm)
-        row[3], row[4], row[5], row[6] = ref[3], ref[4], ref[5], ref[6]
+        row = obs[i]  # float32 row, clipped to the bounds
+        measured = (x + noise[i, 0], y + noise[i, 1], th + noise[i, 2])
         om_l, om_r = wheel[i, 0] + noise[i, 3], wheel[i, 1] + noise[i, 4]
-        r, track, v_max = k[0], k[1], k[2]
-        row[7] = 0.5 * r * (om_l + om_r)
-        row[8] = r * (om_r - om_l) / track
-        row[9], row[10] = om_l, om_r
-        row[11], row[12] = u_now[i, 0], u_now[i, 1]
-        stride = int(k[11])
-        for j in range(int(k[12])):
-            p = table[i, now + (j + 1) * stride]
-            dx, dy = p[0] - xm, p[1] - ym
-            row[13 + 2 * j] = cm * dx + sm * dy
-            row[14 + 2 * j] = -sm * dx + cm * dy
-        for j in range(obs.shape[1]):
-            row[j] = min(bound[j], max(-bound[j], row[j]))
+        v_max = k[2]
+        tracking_row(table[i], now, int(k[11]), int(k[12]), measured, om_l, om_r, k[0], k[1],
+                     u_now[i, 0], u_now[i, 1], bound, row)  # fmt: skip
         # bounded reward terms and their weighted sum
         o = out[i]
         dist2 = e_x * e_x + e_y * e_y
