@@ -61,6 +61,30 @@ class Agent(Protocol):
         ...
 
 
+@runtime_checkable
+class ResetAware(Protocol):
+    """Optional extension of :class:`Agent`: agents that read the reset ``info``.
+
+    A navigation planner with a known map reads it from ``info["map"]``. The benchmark's
+    rollouts call ``on_reset(i, info)`` for robot ``i`` right after ``env.reset`` (before
+    the first ``predict`` of that episode), with robot ``i``'s own ``info`` in a vector
+    env; :func:`notify_reset` does it for any agent. Tools that do not know this hook
+    (e.g. SB3's ``evaluate_policy``) never call it, so such agents should also accept
+    another source (a map provider reading the env).
+    """
+
+    def on_reset(self, i: int, info: dict[str, Any]) -> None:
+        """Robot ``i`` starts an episode whose reset returned ``info``."""
+        ...
+
+
+def notify_reset(agent: Any, i: int, info: dict[str, Any]) -> None:
+    """Call ``agent.on_reset(i, info)`` if the agent has it (:class:`ResetAware`)."""
+    hook = getattr(agent, "on_reset", None)
+    if callable(hook):
+        hook(i, info)
+
+
 @dataclass(frozen=True, eq=False)
 class AgentTrace:
     """One control step's internals of a batch of ``n`` robots (SI units).

@@ -85,7 +85,12 @@ METRIC_INFO: dict[str, MetricInfo] = {
     "action_rate_v_per_s": MetricInfo("V/s", "mean of |U_k - U_(k-1)| / dt over both wheels"),
     "rms_slip_long_mps": MetricInfo("m/s", "RMS longitudinal wheel slip r omega - v_contact"),
     "rms_slip_lat_mps": MetricInfo("m/s", "RMS lateral slip velocity at the axle"),
-    "success": MetricInfo("-", "1 if never lost and never collided", False),
+    "success": MetricInfo(
+        "-",
+        "tracking: 1 if never lost and never collided; navigation: 1 if the goal was "
+        "reached (without a collision)",
+        False,
+    ),
     "episode_length_s": MetricInfo("s", "simulated time of the episode", False),
     "fb_share": MetricInfo("-", "mean |U_fb| / |u| over the episode (adaptive agents)"),
     "fb_share_last_half": MetricInfo("-", "mean |U_fb| / |u| over the last half"),
@@ -106,8 +111,28 @@ METRIC_INFO: dict[str, MetricInfo] = {
         "the same rule on the feedback share |U_fb| / |u| with a floor of "
         f"{FB_RECOVERY_BAND} (agents that report U_fb): how long the adaptation takes",
     ),
+    # navigation (benchmarks.nav_metrics.NavEpisodeRecorder)
+    "collision": MetricInfo("-", "navigation: 1 if the episode ended in a collision"),
+    "time_to_goal_s": MetricInfo(
+        "s", "navigation: time until the goal was reached (the time limit if never)"
+    ),
+    "path_length_m": MetricInfo("m", "navigation: length of the driven path sum |p_k - p_(k-1)|"),
+    "spl": MetricInfo(
+        "-",
+        "navigation: success x L* / max(L, L*), L* the A* shortest path on the map inflated "
+        "by the robot radius (line-of-sight pruned), L the driven length",
+        False,
+    ),
+    "min_clearance_m": MetricInfo(
+        "m", "navigation: least distance from the footprint to any obstacle", False
+    ),
+    "replans": MetricInfo("-", "navigation planners: plans made after the first one"),
 }
-"""Every metric the recorder can produce (units also in the names)."""
+"""Every metric the recorders can produce (units also in the names)."""
+
+NAVIGATION_ONLY = ("collision", "time_to_goal_s", "path_length_m", "spl", "min_clearance_m",
+                   "replans")  # fmt: skip
+"""Metrics only navigation episodes have (``benchmarks.nav_metrics.NavEpisodeRecorder``)."""
 
 
 def _rms(x: np.ndarray) -> float:

@@ -26,8 +26,26 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import Agent, AgentTrace
+from agents.base import Agent, AgentTrace, notify_reset
 from annav_gym.metrics import EpisodeRecorder
+from benchmarks.nav_metrics import NavEpisodeRecorder
+
+
+def make_recorder(
+    env: Any, steps: int, change_times_s: tuple[float, ...] = ()
+) -> EpisodeRecorder | NavEpisodeRecorder:
+    """The recorder of an episode of ``env`` (single or vector): tracking or navigation.
+
+    A navigation env (it has ``nav_map`` or ``nav_maps``) gets a
+    :class:`~benchmarks.nav_metrics.NavEpisodeRecorder` (time limit ``steps`` control
+    periods), a tracking env an :class:`~annav_gym.metrics.EpisodeRecorder`.
+    """
+    if hasattr(env, "nav_map") or hasattr(env, "nav_maps"):
+        from annav_gym.nav.grid import robot_radius_m
+
+        return NavEpisodeRecorder(env.control_dt, robot_radius_m(env.nominal),
+                                  steps * env.control_dt)  # fmt: skip
+    return EpisodeRecorder(env.control_dt, env.v_max, change_times_s)
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,7 +58,7 @@ class EpisodeResult:
             asked for with ``keep_traces``; else ``None``.
     """
 
-    recorder: EpisodeRecorder
+    recorder: EpisodeRecorder | NavEpisodeRecorder
     traces: list[AgentTrace] | None = None
 
     @property
@@ -54,6 +72,8 @@ class EpisodeResult:
 
     def series(self) -> dict[str, np.ndarray]:
         """The arrays of the episode's series file (SI units, row 0 is the reset)."""
+        if isinstance(self.recorder, NavEpisodeRecorder):
+            return self.recorder.series()
         a = self.recorder.arrays()
         e = a["e_p"]
         return {
@@ -64,7 +84,9 @@ class EpisodeResult:
         }  # fmt: skip
 
 
-def _record_agent(rec: EpisodeRecorder, trace: AgentTrace | None, i: int) -> None:
+def _record_agent(
+    rec: EpisodeRecorder | NavEpisodeRecorder, trace: AgentTrace | None, i: int
+) -> None:
     if trace is None:
         raise ValueError("the agent declares traced = True but left no last_trace")
     rec.add_agent(
@@ -102,13 +124,14 @@ def rollout(
         The recorded episode.
     """
     base = env.unwrapped
-    rec = EpisodeRecorder(base.control_dt, base.v_max, change_times_s)
+    rec = make_recorder(base, steps, change_times_s)
     if traced is None:
         traced = bool(getattr(agent, "traced", False))
     if traced:
         agent.record_trace = True  # type: ignore[attr-defined]
     traces: list[AgentTrace] | None = [] if keep_traces and traced else None
     obs, info = env.reset(seed=seed, options=options)
+    notify_reset(agent, 0, info)  # agents that read the reset info (agents.base.ResetAware)
     rec.add(info)
     start = np.array([True])
     for _ in range(steps):
@@ -152,6 +175,13 @@ class BatchDriver:
         for agent in self.agents if self.traced else ():
             agent.record_trace = True  # type: ignore[attr-defined]
         self.n = n
+
+    def on_reset(self, i: int, info: dict[str, Any]) -> None:
+        """Pass robot ``i``'s reset ``info`` to its agent (:func:`agents.base.notify_reset`)."""
+        if self.batched:
+            notify_reset(self.agents[0], i, info)
+        else:
+            notify_reset(self.agents[i], 0, info)
 
     def act(
         self, obs: np.ndarray, start: np.ndarray, active: np.ndarray
@@ -202,10 +232,12 @@ def rollout_batch(
         (for batch-exact agents or one agent per robot).
     """
     n = len(seeds)
-    recs = [EpisodeRecorder(venv.control_dt, venv.v_max, change_times_s) for _ in range(n)]
+    recs = [make_recorder(venv, steps, change_times_s) for _ in range(n)]
     obs, info = venv.reset(seed=list(seeds))
     for i, rec in enumerate(recs):
-        rec.add(_row(info, i))
+        row = _row(info, i)
+        driver.on_reset(i, row)
+        rec.add(row)
     active = np.ones(n, dtype=bool)  # still in its first episode
     start = np.ones(n, dtype=bool)  # the first observation starts every episode
     ended = np.zeros(n, dtype=bool)  # ended at the last step: reset (NEXT_STEP) by the next

@@ -43,6 +43,9 @@ class AgentSpec:
         batch_exact: Its batched ``predict`` equals the single-robot one bitwise.
         traced: It reports an :class:`~agents.base.AgentTrace` (``traced = True``).
         needs_torch: Building it imports torch and Stable-Baselines3.
+        task: The problems it solves, ``"tracking"`` or ``"navigation"`` (runs only on
+            scenarios of that task; the default agents of a run are those of its
+            scenarios' task).
     """
 
     name: str
@@ -52,6 +55,7 @@ class AgentSpec:
     batch_exact: bool = False
     traced: bool = False
     needs_torch: bool = False
+    task: str = "tracking"
 
     def identity(self) -> dict[str, Any]:
         """What defines the agent for a record's cell hash: name, factory path, version."""
@@ -167,6 +171,37 @@ def _mrac(ctx: AgentContext, scenario: Scenario) -> Agent:
     return MRACAgent(ctx, MRACConfig(outer=paper_config(scenario)))
 
 
+def _nav_planner(tracker: str) -> Callable[[AgentContext, Scenario], Agent]:
+    def factory(ctx: AgentContext, scenario: Scenario) -> Agent:
+        from agents.nav.planner_agent import PlannerAgentConfig, PlannerTrackerAgent
+
+        def make_tracker(track_ctx: AgentContext) -> Agent:
+            if tracker == "mpc":
+                from agents.mpc import MPCAgent
+
+                return MPCAgent(track_ctx)
+            from agents.paper import KanayamaPIDAgent, KanayamaPIDNeuralAgent
+
+            make = KanayamaPIDNeuralAgent if tracker == "paper" else KanayamaPIDAgent
+            return make(track_ctx, paper_config(scenario))
+
+        env = scenario.env
+        cfg = PlannerAgentConfig(fov_rad=getattr(env, "fov_rad", PlannerAgentConfig.fov_rad),
+                                 beam_range_m=getattr(env, "beam_range_m", 4.0))  # fmt: skip
+        return PlannerTrackerAgent(ctx, make_tracker, cfg)
+
+    factory.__qualname__ = f"nav_planner[{tracker}]"
+    return factory
+
+
+def _nav_dwa(ctx: AgentContext, scenario: Scenario) -> Agent:
+    from agents.nav.dwa import DWAAgent, DWAConfig
+
+    env = scenario.env
+    return DWAAgent(ctx, DWAConfig(beam_range_m=getattr(env, "beam_range_m", 4.0),
+                                   fov_rad=getattr(env, "fov_rad", DWAConfig.fov_rad)))  # fmt: skip
+
+
 def _shipped(stem: str) -> bool:
     return (MODELS / f"{stem}.zip").exists()
 
@@ -207,6 +242,14 @@ AGENTS: dict[str, AgentSpec] = {
         AgentSpec("mpc-tuned", "the MPC with weights tuned on the tune split "
                   "(agents/tuned/mpc.json)", _tunable("mpc", True),
                   batch_exact=True),
+        AgentSpec("nav-paper", "A* + smoothing + speed profile on the known map, followed by "
+                  "the paper's controller; replans", _nav_planner("paper"), task="navigation"),
+        AgentSpec("nav-pid", "the planner followed by the Kanayama + PID ablation",
+                  _nav_planner("pid"), task="navigation"),
+        AgentSpec("nav-mpc", "the planner followed by the nonlinear MPC", _nav_planner("mpc"),
+                  default=False, task="navigation"),
+        AgentSpec("nav-dwa", "Dynamic Window Approach on the range sensor and the goal "
+                  "(reactive, no map)", _nav_dwa, traced=True, task="navigation"),
     )
 }  # fmt: skip
 """Agents by name."""
@@ -326,6 +369,6 @@ def make_agent(name: str, ctx: AgentContext, scenario: Scenario) -> Agent:
     return get_spec(name).factory(ctx, scenario)
 
 
-def default_agents() -> list[str]:
-    """Agents that ``annav-bench run`` compares by default."""
-    return [name for name, spec in AGENTS.items() if spec.default]
+def default_agents(task: str = "tracking") -> list[str]:
+    """Agents that ``annav-bench run`` compares by default on scenarios of ``task``."""
+    return [name for name, spec in AGENTS.items() if spec.default and spec.task == task]

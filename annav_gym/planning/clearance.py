@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import ndimage  # type: ignore[import-untyped]
@@ -76,6 +77,39 @@ class ClearanceMap:
     ) -> ClearanceMap:
         """Wrap exact (or lower-bound) signed distances at the cell centres."""
         return cls(np.asarray(distance_m, dtype=np.float64), origin_m, resolution_m)
+
+    @classmethod
+    def from_map(cls, nav_map: Any, resolution_m: float = 0.05) -> ClearanceMap:
+        """Exact signed distances of a navigation map's static obstacles and walls.
+
+        Args:
+            nav_map: Anything with ``bounds_m = (xmin, ymin, xmax, ymax)`` and vectorised
+                ``distances(x, y, bounds=True)`` (:class:`annav_gym.nav.maps.NavMap`).
+            resolution_m: Cell side [m].
+        """
+        if not (math.isfinite(resolution_m) and resolution_m > 0):
+            raise ValueError(f"resolution_m must be > 0 m, got {resolution_m!r}")
+        x0, y0, x1, y1 = (float(v) for v in nav_map.bounds_m)
+        w = max(1, math.ceil((x1 - x0) / resolution_m - 1e-9))
+        h = max(1, math.ceil((y1 - y0) / resolution_m - 1e-9))
+        xs = x0 + (np.arange(w) + 0.5) * resolution_m
+        ys = y0 + (np.arange(h) + 0.5) * resolution_m
+        d = np.asarray(nav_map.distances(xs[None, :], ys[:, None], bounds=True), np.float64)
+        return cls(d, (x0, y0), resolution_m)
+
+    def with_discs(self, centres_m: np.ndarray, radius_m: float) -> ClearanceMap:
+        """This field with discs of ``radius_m`` at ``centres_m`` (n, 2) added as obstacles."""
+        pts = np.asarray(centres_m, dtype=np.float64).reshape(-1, 2)
+        if len(pts) == 0:
+            return self
+        h, w = self.shape
+        res = self.resolution_m
+        xs = self.origin_m[0] + (np.arange(w) + 0.5) * res
+        ys = self.origin_m[1] + (np.arange(h) + 0.5) * res
+        d = self.distance_m.copy()
+        for px, py in pts:
+            d = np.minimum(d, np.hypot(xs[None, :] - px, ys[:, None] - py) - radius_m)
+        return ClearanceMap(d, self.origin_m, res)
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -25,6 +25,7 @@ from agents.base import AgentContext
 from agents.kanayama import PaperGains, lyapunov_paper, lyapunov_paper_dot
 from agents.paper import KanayamaPIDAgent, KanayamaPIDNeuralAgent, NeuralSettings, PaperAgentConfig
 from annav_gym.envs.tracking import TrackingEnv
+from annav_gym.metrics import EpisodeRecorder
 from annav_gym.perturbations import Perturbations
 from benchmarks.episode import rollout
 
@@ -139,8 +140,11 @@ def run_episode(
     options = {"initial_offset": [float(x) for x in q0]}
     result = rollout(controller, env, seed, n_steps, options=options, keep_traces=True)
     env.close()
-    a, traces = result.recorder.arrays(), result.traces or []
-    terminated = result.recorder.terminal["lost"] or result.recorder.terminal["collided"]
+    rec = result.recorder
+    if not isinstance(rec, EpisodeRecorder):
+        raise ValueError("the paper's figures need a tracking env")
+    a, traces = rec.arrays(), result.traces or []
+    terminated = rec.terminal["lost"] or rec.terminal["collided"]
 
     def state(key: str) -> np.ndarray:
         return a[key]

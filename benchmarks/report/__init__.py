@@ -52,7 +52,8 @@ def report(run_dir: Path, out_dir: Path | None = None, plots: bool = True,
         out_dir: Output directory (default ``run_dir / "report"``).
         plots: Also write the figures.
         metric: Headline metric: the first terminal table (a success-rate table follows),
-            the aggregate over scenarios and the probability of improvement.
+            the aggregate over scenarios and the probability of improvement (the default
+            ``rms_pos_err_m`` becomes ``spl`` for navigation records).
         html: Also write ``report.html``.
         progress: Called with a line per step (statistics, each figure, the page).
         records: The records to report (default: those of ``run_dir``; ``compare``
@@ -66,11 +67,13 @@ def report(run_dir: Path, out_dir: Path | None = None, plots: bool = True,
     records = load_results(run_dir) if records is None else records
     say(f"report: statistics of {len(records)} episodes")
     aggs = aggregate(records)
+    present = {g.metric for g in aggs}
+    if metric == "rms_pos_err_m" and metric not in present and "spl" in present:
+        metric = "spl"  # a navigation run: its headline is the success weighted by path length
     check_metric(aggs, metric)
     out = Path(out_dir) if out_dir is not None else run_dir / "report"
     if out.exists() and not out.is_dir():
         raise ValueError(f"report directory {out} exists and is not a directory")
-    present = {g.metric for g in aggs}
     over_metrics = [m for m in dict.fromkeys([metric, *MAIN_METRICS]) if m in present]
     overall = aggregate_overall(records, over_metrics)
     improvement = improvement_pairs(records, metric)

@@ -51,6 +51,12 @@ MAIN_METRICS: tuple[str, ...] = (
     "electrical_energy_j",
     "saturation_share",
     "success",
+    # navigation (only present in navigation runs)
+    "collision",
+    "time_to_goal_s",
+    "path_length_m",
+    "spl",
+    "min_clearance_m",
 )
 """Metrics of the Markdown/LaTeX tables (the CSV holds every metric)."""
 

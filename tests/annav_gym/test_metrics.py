@@ -15,6 +15,7 @@ import annav_gym  # noqa: F401
 from annav_gym.metrics import (
     FB_RECOVERY_BAND,
     METRIC_INFO,
+    NAVIGATION_ONLY,
     RECOVERY_HOLD_S,
     SETTLING_BAND_M,
     EpisodeRecorder,
@@ -420,15 +421,16 @@ def test_metrics_needs_a_step():
 
 def test_keys_and_metric_info():
     m = run([make_info()] * 3)
-    assert set(m) == set(METRIC_INFO) - OPTIONAL - FROM_ROLLOUT
+    assert set(m) == set(METRIC_INFO) - OPTIONAL - FROM_ROLLOUT - set(NAVIGATION_ONLY)
     assert all(isinstance(v, float) for v in m.values())
     agent = [{"eta_c": np.zeros(2), "u_fb": 0.5 * np.ones(2), "u": np.ones(2)}] * 2
     full = run([make_info()] * 3, change_times_s=(0.02,), agent=agent)
-    assert set(full) == set(METRIC_INFO) - FROM_ROLLOUT
+    assert set(full) == set(METRIC_INFO) - FROM_ROLLOUT - set(NAVIGATION_ONLY)
     for name, info in METRIC_INFO.items():
         assert isinstance(info, MetricInfo) and info.unit and info.description, name
     higher = {k for k, v in METRIC_INFO.items() if not v.lower_is_better}
-    assert higher == {"settled", "success", "episode_length_s", "episode_return"}
+    assert higher == {"settled", "success", "episode_length_s", "episode_return", "spl",
+                      "min_clearance_m"}  # fmt: skip
 
 
 def test_rewards_sum_to_the_episode_return_and_agent_figures_join_the_metrics():
@@ -466,7 +468,7 @@ def test_end_to_end_smoke():
     try:
         dt = env.unwrapped.control_dt
         m, energy, n, terminated = _episode(env)
-        assert set(m) == set(METRIC_INFO) - OPTIONAL - FROM_ROLLOUT
+        assert set(m) == set(METRIC_INFO) - OPTIONAL - FROM_ROLLOUT - set(NAVIGATION_ONLY)
         assert all(math.isfinite(v) for v in m.values())
         t = n * dt
         assert m["episode_length_s"] == approx(t)
@@ -495,7 +497,7 @@ def test_end_to_end_smoke():
         assert m2 == approx(m)
         # optional metrics appear when provided
         m3, _, _, _ = _episode(env, agent=True, change_times_s=(1.0,))
-        assert set(m3) == set(METRIC_INFO) - FROM_ROLLOUT
+        assert set(m3) == set(METRIC_INFO) - FROM_ROLLOUT - set(NAVIGATION_ONLY)
         assert m3["fb_share"] == approx(0.1)
         assert 0 <= m3["rms_eta_c_err"] < 5.0
         assert 0 <= m3["recovery_time_s"] <= max(0.0, t - 1.0) + 1e-9

@@ -8,7 +8,8 @@ import annav_gym  # noqa: F401
 from agents.base import AgentContext, BaseAgent
 from benchmarks import registry, scenarios
 
-NAMES = [n for n, s in registry.AGENTS.items() if not s.needs_torch or s.default]
+NAMES = [n for n, s in registry.AGENTS.items()
+         if (not s.needs_torch or s.default) and s.task == "tracking"]  # fmt: skip
 
 
 @pytest.mark.parametrize("name", NAMES)
