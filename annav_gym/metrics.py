@@ -120,7 +120,7 @@ METRIC_INFO: dict[str, MetricInfo] = {
     "spl": MetricInfo(
         "-",
         "navigation: success x L* / max(L, L*), L* the A* shortest path on the map inflated "
-        "by the robot radius (line-of-sight pruned), L the driven length",
+        "by the robot radius (line-of-sight pruned) minus the goal radius, L the driven length",
         False,
     ),
     "min_clearance_m": MetricInfo(

@@ -141,7 +141,6 @@ def _run(args: argparse.Namespace) -> int:
     from benchmarks.run import run_benchmark
     from benchmarks.run.backends import make_backend
 
-    agents = _names(args.agents, "--agents") or default_agents()
     names, tags = _names(args.scenarios, "--scenarios"), _names(args.tags, "--tags")
     from_files = []
     for path in args.scenario_file or []:
@@ -155,6 +154,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.split is None:  # the test split where the suite has one
         split = "test" if "test" in scenarios.splits(args.suite) else None
     chosen = scenarios.select(names, tags, suite=args.suite, split=split)
+    task = "navigation" if all(s.task == "navigation" for s in chosen) else "tracking"
+    agents = _names(args.agents, "--agents") or default_agents(task)
     seeds = (
         args.seeds
         if args.seeds is not None

@@ -11,7 +11,8 @@ rollouts record navigation episodes the same way. Its metrics (:data:`NAV_METRIC
 * ``path_length_m``: driven length, ``sum |p_k - p_(k-1)|`` of the true positions;
 * ``spl``: success weighted by path length (Anderson et al. 2018),
   ``success * L* / max(L, L*)``, with ``L*`` the line-of-sight-pruned A* path on the map
-  inflated by the robot's radius (:func:`annav_gym.planning.shortest_path_length`);
+  inflated by the robot's radius (:func:`annav_gym.planning.shortest_path_length`) minus
+  the goal radius (the shortest way into the goal disc);
 * ``min_clearance_m``: least ``info["clearance_m"]`` over the steps;
 * ``electrical_energy_j``: electrical energy drawn over the steps;
 * ``episode_length_s``, ``episode_return``, and what the agent reports.
@@ -99,13 +100,19 @@ class NavEpisodeRecorder:
         return None
 
     def shortest_length_m(self) -> float:
-        """``L*`` of the SPL [m] (0 if the map is unknown or has no path)."""
+        """``L*`` of the SPL [m]: the shortest path to the goal disc (0: no map or no path).
+
+        The line-of-sight-pruned A* length to the goal minus the goal radius (the episode
+        ends on entering the goal disc).
+        """
         if self.nav_map is None:
             return 0.0
         cm = ClearanceMap.from_map(self.nav_map, SPL_RESOLUTION_M)
         length = shortest_path_length(cm, self.nav_map.start[:2], self.nav_map.goal,
                                       self.radius_m)  # fmt: skip
-        return 0.0 if length is None else length
+        if length is None:
+            return 0.0
+        return max(length - float(self.nav_map.goal_radius_m), 0.0)
 
     def series(self) -> dict[str, np.ndarray]:
         """The arrays of the episode's series file (SI units, row 0 is the reset).

@@ -1,10 +1,12 @@
-"""``Scenario``: one named tracking problem, as plain frozen data.
+"""``Scenario``: one named tracking or navigation problem, as plain frozen data.
 
 A :class:`Scenario` fixes everything about an episode except the agent and the seed: the
 environment (a :class:`~annav_gym.envs.TrackingConfig`: reference, robot, perturbations,
-start offset, steps, walls), the episode length, the seed policy and any agent settings
-it prescribes. Suites of them live in :mod:`benchmarks.suites`; the registry that finds
-them by name is :mod:`benchmarks.scenarios`.
+start offset, steps, walls; or a :class:`~annav_gym.nav.config.NavigationConfig`: map
+difficulty or a fixed map, robot, perturbations, sensor), the episode length, the seed
+policy and any agent settings it prescribes. A navigation scenario draws its map from the
+episode seed (``annav/Navigation-v0``). Suites of them live in :mod:`benchmarks.suites`;
+the registry that finds them by name is :mod:`benchmarks.scenarios`.
 """
 
 from __future__ import annotations
@@ -17,6 +19,10 @@ from typing import Any, Literal
 import gymnasium as gym
 
 from annav_gym.envs.config import FrozenMap, TrackingConfig
+from annav_gym.nav.config import NavigationConfig
+
+TASKS = ("tracking", "navigation")
+"""The kinds of problem a scenario poses (and an agent solves)."""
 
 Q0_A = (0.3, 0.0, math.radians(-5.0))
 """The paper's fig. 6a start offset ``[x m, y m, theta rad]``."""
@@ -35,7 +41,8 @@ class Scenario:
         description: One line for ``annav-bench list``.
         tags: Labels for selecting groups (``--tags perturbed``).
         env: The environment: reference, robot, perturbations, start offset and its
-            jitter, control and physics steps, task, walls (:class:`TrackingConfig`).
+            jitter, control and physics steps, task, walls (:class:`TrackingConfig`), or
+            a navigation env (:class:`NavigationConfig`).
         agent_overrides: Agent settings this scenario prescribes, as plain data (e.g.
             ``{"paper_gains": (k1, k2, k3)}``, the gains ``K`` of eq. 6 the paper's fig. 6a/6b
             use); each agent factory applies the ones its agent has
@@ -53,7 +60,7 @@ class Scenario:
     name: str
     description: str
     tags: tuple[str, ...] = ()
-    env: TrackingConfig = field(default_factory=TrackingConfig)
+    env: TrackingConfig | NavigationConfig = field(default_factory=TrackingConfig)
     agent_overrides: Mapping[str, Any] = field(default_factory=dict)
     seed_policy: Literal["episode", "trajectory"] = "episode"
     steps: int = 1500
@@ -65,8 +72,13 @@ class Scenario:
             raise ValueError(
                 f"Scenario.name must be non-empty without spaces or '/', got {self.name!r}"
             )
-        if not isinstance(self.env, TrackingConfig):
-            raise ValueError(f"Scenario.env must be a TrackingConfig, got {self.env!r}")
+        if not isinstance(self.env, (TrackingConfig, NavigationConfig)):
+            raise ValueError(
+                f"Scenario.env must be a TrackingConfig or a NavigationConfig, got {self.env!r}"
+            )
+        if isinstance(self.env, NavigationConfig) and self.seed_policy != "episode":
+            raise ValueError("a navigation Scenario's seed_policy must be 'episode' (the "
+                             f"episode seed draws the map), got {self.seed_policy!r}")  # fmt: skip
         if self.seed_policy not in ("episode", "trajectory"):
             raise ValueError(
                 f"Scenario.seed_policy must be 'episode' or 'trajectory', got {self.seed_policy!r}"
@@ -75,14 +87,24 @@ class Scenario:
             raise ValueError(f"Scenario.steps must be an int >= 1, got {self.steps!r}")
         object.__setattr__(self, "agent_overrides", FrozenMap(self.agent_overrides))
 
-    def env_config(self, seed: int) -> TrackingConfig:
+    @property
+    def task(self) -> str:
+        """``"tracking"`` or ``"navigation"`` (:data:`TASKS`)."""
+        return "navigation" if isinstance(self.env, NavigationConfig) else "tracking"
+
+    @property
+    def env_id(self) -> str:
+        """The Gymnasium id of the scenario's environment."""
+        return "annav/Navigation-v0" if self.task == "navigation" else "annav/Tracking-v0"
+
+    def env_config(self, seed: int) -> TrackingConfig | NavigationConfig:
         """The environment of episode ``seed`` (its trajectory seeded, by that policy)."""
-        if self.seed_policy == "episode":
+        if self.seed_policy == "episode" or isinstance(self.env, NavigationConfig):
             return self.env
         return replace(self.env, trajectory_kwargs={**self.env.trajectory_kwargs, "seed": seed})
 
     def env_kwargs(self, seed: int) -> dict[str, Any]:
-        """Keyword arguments of ``gymnasium.make("annav/Tracking-v0", ...)`` for one episode."""
+        """Keyword arguments of ``gymnasium.make(self.env_id, ...)`` for one episode."""
         return {"config": self.env_config(seed), "max_episode_steps": self.steps}
 
     def make_env(self, seed: int, **overrides: Any) -> gym.Env[Any, Any]:
@@ -91,7 +113,7 @@ class Scenario:
 
         kwargs = self.env_kwargs(seed)
         kwargs.update(overrides)
-        return gym.make("annav/Tracking-v0", **kwargs)
+        return gym.make(self.env_id, **kwargs)
 
     @property
     def change_times_s(self) -> tuple[float, ...]:

@@ -97,8 +97,10 @@ def train(steps: int, seed: int, out: Path, n_envs: int = 8) -> dict[str, Any]:
     norm = Path(f"{stem}.norm.npz")
     ObsNormalizer.from_vec_normalize(venv).save(norm)
     ctx = AgentContext.from_env(venv.venv.venv.envs[0])
+    # preview_dt_s: the record's field for tracking previews; a navigation observation has
+    # none (its value, the tracking default, is never checked: preview_points is 0)
     record = policy_record(ctx, algo="ppo", residual=False, residual_scale=None,
-                           preview_dt_s=0.0, model_path=stem.with_suffix(".zip"),
+                           preview_dt_s=0.2, model_path=stem.with_suffix(".zip"),
                            norm_path=norm)  # fmt: skip
     summary: dict[str, Any] = {
         "env": "annav/NavigationRandom-v0", "algo": "ppo", "seed": seed, "n_envs": n_envs,

@@ -7,12 +7,14 @@ robot frame, the encoder velocities and the range readings). Each step it
 2. samples velocity commands ``(v, w)`` in the *dynamic window*: reachable from the measured
    ``(v, w)`` within ``window_s`` at ``a_max`` / ``alpha_max``, inside ``[0, v_top]`` and
    ``[-w_top, w_top]``;
-3. rolls each out as a circular arc for ``horizon_s``; an arc is admissible when the robot
-   disc (``radius_m``) stays clear of every point and the robot could still stop before the
-   nearest one (``v <= sqrt(2 a_max d)``);
+3. rolls each out as a circular arc for ``horizon_s``; ``d`` is the distance along it until
+   the robot disc (``radius_m``) first covers a return (capped at ``d_cap``); an arc is
+   admissible when the robot could still stop before that (``v <= sqrt(2 a_max d)``);
 4. scores admissible arcs by ``heading * (1 - |bearing of the goal from the arc's end| / pi)
-   + clearance * min(d, d_cap) / d_cap + speed * v / v_top`` and commands the best one
-   (no admissible arc: turn on the spot towards the goal).
+   + clearance * min(d, d_cap) / d_cap + speed * v / v_top + progress * (goal distance
+   now - from the arc's end) / (v_top horizon)`` and commands the best one (no admissible
+   arc, or stuck below 2 cm/s for ``stuck_s``: turn on the spot for ``recover_s`` towards the
+   longest range reading, the classical escape from DWA's local minima).
 
 An IMC-PID velocity loop (:class:`agents.pid.VelocityPID`, as the tracking baselines)
 turns ``(v, w)`` into wheel voltages.
@@ -30,6 +32,7 @@ from agents.base import AgentContext, AgentTrace, BaseAgent
 from agents.kanayama import saturate_velocity
 from agents.pid import PIDGains, VelocityPID
 from annav_gym.nav.grid import robot_radius_m
+from annav_gym.nav.sensor import RangeSensor
 
 
 @dataclass(frozen=True)
@@ -49,10 +52,14 @@ class DWAConfig:
         radius_m: Robot radius (``None``: the footprint disc of the nominal robot) [m].
         heading: Weight of the goal bearing.
         clearance: Weight of the clearance.
-        clearance_cap_m: Clearance counted up to this [m].
+        clearance_cap_m: Distance to collision counted up to this [m].
         speed: Weight of the speed.
+        progress: Weight of the progress towards the goal over the arc.
+        stuck_s: Time below 2 cm/s that triggers the escape turn [s].
+        recover_s: Duration of the escape turn [s].
         beam_range_m: Range of a beam (a reading at it is no return) [m].
-        fov_rad: Field of view of the beams (the navigation env's layout) [rad].
+        fov_rad: Field of view of the beams [rad] (their layout:
+            :meth:`annav_gym.nav.sensor.RangeSensor.angles`; sensor at the axle midpoint).
     """
 
     speed_fraction: float = 0.45
@@ -65,17 +72,20 @@ class DWAConfig:
     n_v: int = 9
     n_w: int = 21
     radius_m: float | None = None
-    heading: float = 1.0
-    clearance: float = 0.4
+    heading: float = 0.5
+    clearance: float = 0.3
     clearance_cap_m: float = 1.0
-    speed: float = 0.3
+    speed: float = 0.2
+    progress: float = 1.0
+    stuck_s: float = 2.0
+    recover_s: float = 1.5
     beam_range_m: float = 4.0
     fov_rad: float = 2.0 * math.pi
 
     def __post_init__(self) -> None:
         for name in ("speed_fraction", "v_top_mps", "w_top_radps", "a_max_mps2",
                      "alpha_max_radps2", "window_s", "horizon_s", "clearance_cap_m",
-                     "beam_range_m", "fov_rad"):  # fmt: skip
+                     "beam_range_m", "fov_rad", "stuck_s", "recover_s"):  # fmt: skip
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"DWAConfig.{name} must be a number > 0, got {value!r}")
@@ -83,19 +93,10 @@ class DWAConfig:
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 2):
                 raise ValueError(f"DWAConfig.{name} must be an int >= 2, got {value!r}")
-        for name in ("heading", "clearance", "speed"):
+        for name in ("heading", "clearance", "speed", "progress"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"DWAConfig.{name} must be a weight >= 0, got {value!r}")
-
-
-def beam_angles(n_beams: int, fov_rad: float) -> np.ndarray:
-    """Beam directions [rad] of the navigation env's sensor layout (robot frame)."""
-    if fov_rad >= 2 * math.pi - 1e-12:
-        return -math.pi + 2 * math.pi * np.arange(n_beams) / n_beams
-    if n_beams == 1:
-        return np.zeros(1)
-    return -0.5 * fov_rad + fov_rad * np.arange(n_beams) / (n_beams - 1)
 
 
 def arcs(v: np.ndarray, w: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -128,7 +129,7 @@ class DWAAgent(BaseAgent):
         self.cols = context.columns("goal_x_m", "goal_y_m", "v_mps", "w_radps")
         n_beams = sum(1 for k in idx if k.startswith("range_"))
         self.range_cols = np.array([idx[f"range_{j}"] for j in range(n_beams)], dtype=np.int64)
-        self.angles = beam_angles(n_beams, cfg.fov_rad)
+        self.angles = RangeSensor(n_beams, cfg.beam_range_m, cfg.fov_rad).angles()
         rob = context.robot
         self.radius = robot_radius_m(rob) if cfg.radius_m is None else cfg.radius_m
         self.v_top = min(cfg.v_top_mps, cfg.speed_fraction * rob.top_speed_mps)
@@ -139,10 +140,36 @@ class DWAAgent(BaseAgent):
 
     def _allocate(self, n: int) -> None:
         self.pid = VelocityPID(self.gains, n, self.ctx.control_dt, self.ctx.v_max)
+        self.slow = np.zeros(n, dtype=np.int64)  # steps in a row below 2 cm/s
+        self.escape = np.zeros(n, dtype=np.int64)  # steps of escape turn left
+        self.escape_w = np.zeros(n)
 
     def _episode_start(self, mask: np.ndarray) -> None:
         if self.pid is not None:
             self.pid.reset(mask)
+        self.slow[mask], self.escape[mask], self.escape_w[mask] = 0, 0, 0.0
+
+    def _escape_rate(self, row: np.ndarray) -> float:
+        """Turn rate towards the longest range reading [rad/s]."""
+        r = row[self.range_cols]
+        if len(r) == 0:
+            return 0.5 * self.cfg.w_top_radps
+        a = float(self.angles[int(np.argmax(r))])
+        return math.copysign(0.5 * self.cfg.w_top_radps, a if a != 0 else 1.0)
+
+    def _decide(self, i: int, row: np.ndarray) -> np.ndarray:
+        """One robot's command, with the escape turn when it is stuck."""
+        dt = self.ctx.control_dt
+        if self.escape[i] > 0:
+            self.escape[i] -= 1
+            return np.array([0.0, self.escape_w[i]])
+        eta = self.command(row)
+        self.slow[i] = self.slow[i] + 1 if abs(row[self.cols[2]]) < 0.02 and eta[0] < 0.02 else 0
+        if self.slow[i] * dt >= self.cfg.stuck_s:
+            self.slow[i] = 0
+            self.escape[i] = max(1, round(self.cfg.recover_s / dt))
+            self.escape_w[i] = self._escape_rate(row)
+        return eta
 
     def command(self, row: np.ndarray) -> np.ndarray:
         """``[v, w]`` of one robot's observation row."""
@@ -158,10 +185,12 @@ class DWAAgent(BaseAgent):
         x, y, th = arcs(v, w, self.t)
         if len(obst):
             d = np.hypot(x[..., None] - obst[:, 0], y[..., None] - obst[:, 1]).min(axis=2)
-            gap = d - self.radius  # (samples, times)
-            free = gap.min(axis=1)
-            # stopping: from the first time the arc is within 2 radii, brake distance
-            ok = (free > 0) & (v <= np.sqrt(2.0 * cfg.a_max_mps2 * np.maximum(free, 0.0)) + 1e-9)
+            now = float(np.min(np.hypot(obst[:, 0], obst[:, 1]))) - self.radius
+            hit = d - self.radius < min(0.0, now - 0.01)  # (samples, times): disc on a return
+            first = np.argmax(hit, axis=1)
+            travel = np.where(hit.any(axis=1), np.abs(v) * self.t[first], np.inf)
+            free = np.minimum(travel, cfg.clearance_cap_m)  # distance to collision, capped
+            ok = v <= np.sqrt(2.0 * cfg.a_max_mps2 * np.maximum(travel - 0.05, 0.0)) + 1e-9
         else:
             free = np.full(len(v), cfg.clearance_cap_m)
             ok = np.ones(len(v), dtype=bool)
@@ -171,10 +200,13 @@ class DWAAgent(BaseAgent):
         bearing = np.arctan2(gy - ey, gx - ex) - eth
         bearing = np.abs((bearing + np.pi) % (2 * np.pi) - np.pi)
         goal_dist = math.hypot(gx, gy)
-        reach = np.hypot(gx - ex, gy - ey) < 0.2  # the arc ends on the goal: bearing moot
+        left = np.hypot(gx - ex, gy - ey)
+        reach = left < 0.2  # the arc ends on the goal: its bearing is moot
+        reach_m = max(self.v_top * cfg.horizon_s, 1e-9)
         score = (cfg.heading * np.where(reach, 1.0, 1.0 - bearing / np.pi)
                  + cfg.clearance * np.minimum(free, cfg.clearance_cap_m) / cfg.clearance_cap_m
-                 + cfg.speed * v / max(self.v_top, 1e-9))  # fmt: skip
+                 + cfg.speed * v / max(self.v_top, 1e-9)
+                 + cfg.progress * (goal_dist - left) / reach_m)  # fmt: skip
         score = np.where(ok, score, -np.inf)
         k = int(np.argmax(score))
         v_c = min(v[k], math.sqrt(2.0 * cfg.a_max_mps2 * goal_dist) + 0.05)
@@ -183,7 +215,7 @@ class DWAAgent(BaseAgent):
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
         if self.pid is None:
             raise RuntimeError("DWAAgent._act called before _allocate")
-        eta_c = np.stack([self.command(row) for row in obs])
+        eta_c = np.stack([self._decide(i, row) for i, row in enumerate(obs)])
         eta_c = saturate_velocity(eta_c, self.v_top, self.cfg.w_top_radps, self.track,
                                   self.ctx.robot.top_speed_mps)  # fmt: skip
         u_fb, u, saturated = self.pid(eta_c, obs[:, self.cols[2:4]])

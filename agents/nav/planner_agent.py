@@ -33,6 +33,7 @@ import numpy as np
 from agents.base import Agent, AgentContext, BaseAgent
 from annav_gym.envs.task import TaskConfig, observation_fields, tracking_row
 from annav_gym.nav.grid import robot_radius_m
+from annav_gym.nav.sensor import RangeSensor
 from annav_gym.planning import ClearanceMap, PlannedPath, PlannerConfig, SpeedLimits, plan_path
 from annav_gym.trajectories import as_array
 
@@ -54,9 +55,9 @@ class PlannerAgentConfig:
         unexplained_m: A return farther than this from every static obstacle is a moving
             one [m].
         replan_period_s: Least time between two replans [s].
-        beam_angles_rad: Beam directions in the robot frame; ``None``: the
-            ``n_beams`` of the observation spread evenly over ``fov_rad`` (the
-            navigation env's convention).
+        beam_angles_rad: Beam directions in the robot frame; ``None``: the layout of
+            :meth:`annav_gym.nav.sensor.RangeSensor.angles` for the observation's beams
+            over ``fov_rad`` (sensor at the axle midpoint).
         fov_rad: Field of view of the beams when ``beam_angles_rad`` is ``None`` [rad].
         beam_range_m: Range of a beam (returns at this range hit nothing) [m].
     """
@@ -142,15 +143,14 @@ class PlannerTrackerAgent(BaseAgent):
             raise ValueError("the observation needs theta_rad or sin_theta/cos_theta")
         n_beams = sum(1 for k in idx if k.startswith("range_"))
         self.range_cols = np.array([idx[f"range_{j}"] for j in range(n_beams)], dtype=np.int64)
-        self.beam_angles: np.ndarray
-        if self.config.beam_angles_rad is not None:
-            self.beam_angles = np.asarray(self.config.beam_angles_rad, dtype=np.float64)
-        else:
-            fov = self.config.fov_rad
-            if fov >= 2.0 * math.pi - 1e-9:
-                self.beam_angles = np.arange(n_beams) * (2.0 * math.pi / max(n_beams, 1))
-            else:
-                self.beam_angles = np.linspace(-0.5 * fov, 0.5 * fov, n_beams)
+        self.beam_angles = np.asarray(
+            self.config.beam_angles_rad
+            if self.config.beam_angles_rad is not None
+            else RangeSensor(
+                max(n_beams, 1), self.config.beam_range_m, self.config.fov_rad
+            ).angles(),
+            dtype=np.float64,
+        )
         self._pending: dict[int, Any] = {}
         self.replans = np.zeros(0, dtype=np.int64)
 

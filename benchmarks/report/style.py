@@ -96,6 +96,12 @@ _LABELS: dict[str, tuple[str, str]] = {
     "fb_share_last_half": ("Feedback share (2nd half)", "feedback share, second half"),
     "recovery_time_s": ("Recovery time", "recovery time after the parameter change"),
     "fb_recovery_time_s": ("Adaptation time", "adaptation time of the feedback share"),
+    "collision": ("Collision", "collision rate"),
+    "time_to_goal_s": ("Time to goal", "time to goal"),
+    "path_length_m": ("Path length", "driven path length"),
+    "spl": ("SPL", "success weighted by path length"),
+    "min_clearance_m": ("Min. clearance", "least clearance to the obstacles"),
+    "replans": ("Replans", "number of replans"),
 }
 
 

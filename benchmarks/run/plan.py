@@ -68,7 +68,13 @@ def check_grid(agents: Sequence[str], scenarios: Sequence[Scenario], seeds: Sequ
         if not items:
             raise ValueError(f"{what} must not be empty")
     for name in agents:
-        get_spec(name)
+        spec = get_spec(name)
+        wrong = [s.name for s in scenarios if s.task != spec.task]
+        if wrong:
+            raise ValueError(
+                f"agent {name!r} solves {spec.task} problems; scenarios {wrong} are not "
+                f"{spec.task} scenarios (choose agents of their task: annav-bench list)"
+            )
     size = len(agents) * len(scenarios) * len(seeds)
     if size > MAX_EPISODES:
         raise ValueError(
@@ -95,7 +101,7 @@ def plan(tasks: Sequence[Task]) -> list[Job]:
     jobs: list[Job] = []
     for (agent, _, steps), members in by_key.items():
         scenario, seeds = members[0].scenario, [t.seed for t in members]
-        if shares_env(scenario, seeds):
+        if scenario.task == "tracking" and shares_env(scenario, seeds):  # nav: one by one
             jobs.append(Group(agent, scenario, tuple(seeds), steps))
         else:
             jobs.extend(members)

@@ -6,6 +6,8 @@
   selection and gain tuning) and a ``test`` split (10 scenarios no agent sees while it is
   built: held-out reference families, speeds up to 1 m/s, perturbations beyond the
   training ranges). Headline tables use ``v2`` ``test``.
+* ``nav-v1``: navigation among obstacles (maps drawn from the seed) at three difficulty
+  levels, and the paper's parametric perturbations on the medium level.
 
 A frozen suite never changes: changing a scenario means a new suite, so published numbers
 stay comparable. Users' scenarios belong to the ``user`` suite.
@@ -16,10 +18,10 @@ from __future__ import annotations
 from dataclasses import replace
 
 from benchmarks.scenario import Scenario
-from benchmarks.suites import v1, v2
+from benchmarks.suites import nav_v1, v1, v2
 
 SUITES: dict[str, tuple[Scenario, ...]] = {
     name: tuple(replace(s, suite=name) for s in module.SCENARIOS)
-    for name, module in (("v1", v1), ("v2", v2))
+    for name, module in (("v1", v1), ("v2", v2), ("nav-v1", nav_v1))
 }
 """Suite name -> its scenarios, in order."""
