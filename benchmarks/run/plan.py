@@ -69,11 +69,12 @@ def check_grid(agents: Sequence[str], scenarios: Sequence[Scenario], seeds: Sequ
             raise ValueError(f"{what} must not be empty")
     for name in agents:
         spec = get_spec(name)
-        wrong = [s.name for s in scenarios if s.task != spec.task]
+        wrong = [s for s in scenarios if s.task != spec.task]
         if wrong:
             raise ValueError(
-                f"agent {name!r} solves {spec.task} problems; scenarios {wrong} are not "
-                f"{spec.task} scenarios (choose agents of their task: annav-bench list)"
+                f"agent {name!r} solves {spec.task} problems; scenarios "
+                f"{[s.name for s in wrong]} are {wrong[0].task} scenarios (choose agents of "
+                "their task: annav-bench list)"
             )
     size = len(agents) * len(scenarios) * len(seeds)
     if size > MAX_EPISODES:

@@ -31,7 +31,7 @@ def test_straight_drive_metrics_closed_form():
     assert m["success"] == 1.0 and m["collision"] == 0.0
     assert m["time_to_goal_s"] == pytest.approx(4.0)
     assert m["path_length_m"] == pytest.approx(4.0)
-    # the disc inflated by 0.3 m forces a detour: L* > 4, so SPL = L* / L* = 1 (clipped)
+    # straight through the disc is shorter than any clear path: SPL = L* / L* = 1 (clipped)
     assert m["spl"] == 1.0
     assert m["min_clearance_m"] == pytest.approx(0.21)
     assert m["electrical_energy_j"] == pytest.approx(20.0)
@@ -42,7 +42,7 @@ def test_spl_of_a_long_detour_and_shortest_length_bounds():
     rec = NavEpisodeRecorder(control_dt=0.1, radius_m=0.3, time_limit_s=40.0)
     best = NavEpisodeRecorder(0.1, 0.3, 40.0)
     best.nav_map = _map()
-    l_star = best.shortest_length_m()
+    l_star = best.shortest_length_m() + 0.3  # the full path (the default goal radius)
     # around a disc of radius 0.8 (0.5 + 0.3) between (1,2) and (5,2): tangent-arc-tangent
     d, r = 2.0, 0.8
     exact = 2 * math.sqrt(d * d - r * r) + 2 * r * (math.pi / 2 - math.acos(r / d)) * 1
@@ -55,7 +55,7 @@ def test_spl_of_a_long_detour_and_shortest_length_bounds():
         rec.add(info)
     m = rec.metrics()
     assert m["path_length_m"] == pytest.approx(7.0)
-    assert m["spl"] == pytest.approx(l_star / 7.0)
+    assert m["spl"] == pytest.approx((l_star - 0.3) / 7.0)  # into the goal disc (0.3 m)
 
 
 def test_collision_and_timeout():
