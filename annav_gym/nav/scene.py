@@ -12,6 +12,7 @@ ignored (``arbiter.process_collision = False``), one with its own sets ``collide
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pymunk
@@ -77,11 +78,24 @@ class Scene:
         self.quad_disc = np.zeros((n, 4, 3))
         self.n_quads = np.zeros(n, dtype=np.int64)
         self.moving = [np.zeros((0, 5)) for _ in range(n)]  # [x, y, r, vx, vy] per disc
+        self.any_moving = False
         self._moving_shapes: list[list[pymunk.Circle]] = [[] for _ in range(n)]
         self._shapes: list[list[pymunk.Shape]] = [[] for _ in range(n)]
         self._owner: dict[pymunk.Shape, int] = {}
         self._robot_of = world._shapes
         world.space.on_collision(ROBOT_COLLISION_TYPE, OBSTACLE_COLLISION_TYPE, begin=self._on_hit)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The world, the maps and the moving discs' state (pymunk shapes are rebuilt)."""
+        return {"world": self.world, "maps": self.maps, "moving": self.moving}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        Scene.__init__(self, state["world"])
+        for i, nav_map in enumerate(state["maps"]):
+            if nav_map is not None:
+                self.set_map(i, nav_map)
+                self.moving[i] = state["moving"][i]
+                self.advance(0.0, [i])  # (places the shapes and discs where they were)
 
     def _on_hit(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         a, b = arbiter.shapes
@@ -128,6 +142,7 @@ class Scene:
         discs, quads = primitives(nav_map.obstacles)
         moving = np.array([(m.x_m, m.y_m, m.radius_m, m.vx_mps, m.vy_mps) for m in nav_map.moving])
         self.moving[i] = moving.reshape(-1, 5)
+        self.any_moving = any(len(m) for m in self.moving)
         for m in nav_map.moving:
             shape = pymunk.Circle(static, m.radius_m, (m.x_m, m.y_m))
             self._add(i, shape)
@@ -149,6 +164,8 @@ class Scene:
 
     def advance(self, dt: float, rows: range | list[int] | None = None) -> None:
         """Move every robot's moving discs by ``dt`` [s] (reflected at its bounds)."""
+        if not self.any_moving:
+            return
         for i in range(self.world.n) if rows is None else rows:
             m = self.moving[i]
             if not len(m):
