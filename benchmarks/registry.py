@@ -247,9 +247,12 @@ AGENTS: dict[str, AgentSpec] = {
         AgentSpec("nav-pid", "the planner followed by the Kanayama + PID ablation",
                   _nav_planner("pid"), task="navigation"),
         AgentSpec("nav-mpc", "the planner followed by the nonlinear MPC", _nav_planner("mpc"),
-                  default=False, task="navigation"),
+                  batch_exact=False, task="navigation"),
         AgentSpec("nav-dwa", "Dynamic Window Approach on the range sensor and the goal "
                   "(reactive, no map)", _nav_dwa, traced=True, task="navigation"),
+        AgentSpec("nav-ppo", "PPO policy on the range sensor and the goal (no map), trained "
+                  "on NavigationRandom-v0", _sb3("nav_ppo"), _shipped("nav_ppo"),
+                  needs_torch=True, task="navigation"),
     )
 }  # fmt: skip
 """Agents by name."""

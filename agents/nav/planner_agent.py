@@ -54,6 +54,8 @@ class PlannerAgentConfig:
         lookahead_m: Length of the path ahead checked against the range returns [m].
         unexplained_m: A return farther than this from every static obstacle is a moving
             one [m].
+        moving_margin_m: Such returns block the path when within the robot's radius plus
+            this of it, and the replan keeps this far from them (room for their motion) [m].
         replan_period_s: Least time between two replans [s].
         beam_angles_rad: Beam directions in the robot frame; ``None``: the layout of
             :meth:`annav_gym.nav.sensor.RangeSensor.angles` for the observation's beams
@@ -71,6 +73,7 @@ class PlannerAgentConfig:
     deviation_rad: float = math.radians(60.0)
     lookahead_m: float = 1.5
     unexplained_m: float = 0.1
+    moving_margin_m: float = 0.05
     replan_period_s: float = 0.5
     beam_angles_rad: tuple[float, ...] | None = None
     fov_rad: float = 2.0 * math.pi
@@ -78,7 +81,8 @@ class PlannerAgentConfig:
 
     def __post_init__(self) -> None:
         for name in ("v_max_mps", "speed_fraction", "resolution_m", "deviation_m",
-                     "deviation_rad", "lookahead_m", "unexplained_m", "replan_period_s",
+                     "deviation_rad", "lookahead_m", "unexplained_m", "moving_margin_m",
+                     "replan_period_s",
                      "fov_rad", "beam_range_m"):  # fmt: skip
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -225,7 +229,7 @@ class PlannerTrackerAgent(BaseAgent):
         ahead = ahead[travelled <= self.config.lookahead_m]
         d = np.hypot(ahead[:, None, 0] - obstacles[None, :, 0],
                      ahead[:, None, 1] - obstacles[None, :, 1])  # fmt: skip
-        return bool(np.any(d < self.planner.radius_m))
+        return bool(np.any(d < self.planner.radius_m + self.config.moving_margin_m))
 
     def _maybe_plan(self, i: int, row: np.ndarray, pose: np.ndarray) -> None:
         dt = self.ctx.control_dt
@@ -252,7 +256,7 @@ class PlannerTrackerAgent(BaseAgent):
             return
         cm = self._clearance_of(i)
         if why == "blocked":
-            cm = cm.with_discs(obstacles, 0.05)
+            cm = cm.with_discs(obstacles, self.config.moving_margin_m)
         goal = self.maps[i].goal
         v_now = float(row[self.cols["v_mps"]])
         new = plan_path(cm, (pose[0], pose[1], pose[2]), goal, self.planner, max(v_now, 0.0))

@@ -45,5 +45,7 @@ SCENARIOS: list[Scenario] = [
          _offsets(resistance_scale=1.3, torque_constant_scale=0.8)),
     _nav("nav-medium-low-friction", "medium map, a slippery floor (mu x 0.3)",
          ("perturbed", "parametric"), "medium", _offsets(friction_scale=0.3)),
+    _nav("nav-medium-moving", "medium map with 3 moving discs (0.2-0.5 m/s, unknown to "
+         "the planners' map)", ("moving",), "medium", n_moving=3),
 ]  # fmt: skip
 """The scenarios of suite nav-v1, in order."""

@@ -9,7 +9,11 @@ from benchmarks.episode import rollout
 from benchmarks.run.plan import Task, check_grid
 from benchmarks.run.worker import run_task
 
-NAV_AGENTS = [n for n, s in registry.AGENTS.items() if s.task == "navigation" and n != "nav-mpc"]
+NAV_AGENTS = [
+    n
+    for n, s in registry.AGENTS.items()
+    if s.task == "navigation" and n != "nav-mpc" and (s.default or not s.needs_torch)
+]
 
 
 def test_suite_is_registered_and_selects_navigation_agents():
