@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -57,6 +57,9 @@ class PlannerAgentConfig:
         moving_margin_m: Such returns block the path when within the robot's radius plus
             this of it, and the replan keeps this far from them (room for their motion) [m].
         replan_period_s: Least time between two replans [s].
+        moving_turn_rad: A replan while the robot moves (> 0.1 m/s) leaves along its
+            heading unless the path starts further than this from it (then it turns on the
+            spot first) [rad].
         beam_angles_rad: Beam directions in the robot frame; ``None``: the layout of
             :meth:`annav_gym.nav.sensor.RangeSensor.angles` for the observation's beams
             over ``fov_rad`` (sensor at the axle midpoint).
@@ -75,6 +78,7 @@ class PlannerAgentConfig:
     unexplained_m: float = 0.1
     moving_margin_m: float = 0.05
     replan_period_s: float = 0.5
+    moving_turn_rad: float = math.radians(90.0)
     beam_angles_rad: tuple[float, ...] | None = None
     fov_rad: float = 2.0 * math.pi
     beam_range_m: float = 4.0
@@ -82,7 +86,7 @@ class PlannerAgentConfig:
     def __post_init__(self) -> None:
         for name in ("v_max_mps", "speed_fraction", "resolution_m", "deviation_m",
                      "deviation_rad", "lookahead_m", "unexplained_m", "moving_margin_m",
-                     "replan_period_s",
+                     "replan_period_s", "moving_turn_rad",
                      "fov_rad", "beam_range_m"):  # fmt: skip
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -259,7 +263,13 @@ class PlannerTrackerAgent(BaseAgent):
             cm = cm.with_discs(obstacles, self.config.moving_margin_m)
         goal = self.maps[i].goal
         v_now = float(row[self.cols["v_mps"]])
-        new = plan_path(cm, (pose[0], pose[1], pose[2]), goal, self.planner, max(v_now, 0.0))
+        planner = self.planner
+        if v_now > 0.1:  # moving: keep moving (curve around) rather than stop to turn
+            planner = replace(
+                planner,
+                turn_threshold_rad=max(planner.turn_threshold_rad, self.config.moving_turn_rad),
+            )
+        new = plan_path(cm, (pose[0], pose[1], pose[2]), goal, planner, max(v_now, 0.0))
         if new is None and why == "blocked":  # the returns close the way: keep the old one
             new = path
         if self.last_try[i] >= 0:  # not the episode's first plan
