@@ -75,10 +75,18 @@ def validate(stem: Path) -> dict[str, float]:
             "val_spl": float(np.mean(spl))}  # fmt: skip
 
 
-def train(steps: int, seed: int, out: Path, n_envs: int = 8) -> dict[str, Any]:
-    """Train, save ``out/nav_ppo.{zip,norm.npz,json}``, validate; return the summary."""
+def train(
+    steps: int, seed: int, out: Path, n_envs: int = 8, checkpoint_every: int = 0
+) -> dict[str, Any]:
+    """Train, save ``out/nav_ppo.{zip,norm.npz,json}``, validate; return the summary.
+
+    With ``checkpoint_every`` > 0 the model and its normalisation are also saved as
+    ``out/nav_ppo_checkpoint.*`` every that many environment steps (to keep something of
+    a run that has to be stopped).
+    """
     import stable_baselines3 as sb3
     import torch
+    from stable_baselines3.common.callbacks import BaseCallback
 
     from agents.rl.loading import policy_record
     from agents.rl.policy import ObsNormalizer
@@ -89,8 +97,17 @@ def train(steps: int, seed: int, out: Path, n_envs: int = 8) -> dict[str, Any]:
     policy_kwargs = {"log_std_init": -1.0, "net_arch": {"pi": [128, 128], "vf": [128, 128]}}
     model = sb3.PPO("MlpPolicy", venv, seed=seed, verbose=0, device="cpu",
                     policy_kwargs=policy_kwargs, **HYPERPARAMS)  # fmt: skip
+
+    class Checkpoint(BaseCallback):
+        def _on_step(self) -> bool:
+            if checkpoint_every > 0 and self.num_timesteps % checkpoint_every < n_envs:
+                ckpt = out / "nav_ppo_checkpoint"
+                self.model.save(ckpt.with_suffix(".zip"))
+                ObsNormalizer.from_vec_normalize(venv).save(Path(f"{ckpt}.norm.npz"))
+            return True
+
     t0 = time.perf_counter()
-    model.learn(total_timesteps=steps)
+    model.learn(total_timesteps=steps, callback=Checkpoint())
     wall = time.perf_counter() - t0
     stem = out / "nav_ppo"
     model.save(stem.with_suffix(".zip"))
@@ -121,8 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--n-envs", type=int, default=8)
     p.add_argument("--out", default="results/train_nav")
+    p.add_argument("--checkpoint-every", type=int, default=0)
     args = p.parse_args(argv)
-    summary = train(args.steps, args.seed, Path(args.out), args.n_envs)
+    summary = train(args.steps, args.seed, Path(args.out), args.n_envs, args.checkpoint_every)
     print(json.dumps({k: v for k, v in summary.items() if k != "policy"}, indent=2))
     return 0
 

@@ -71,7 +71,7 @@ def test_repeated_names_count_once_and_unknown_suites_are_refused(capsys, tmp_pa
 
     assert [s.name for s in scenarios.select(["nominal-line", "nominal-line"])] == ["nominal-line"]
     assert cli._names(["paper,pid", "paper"], "--agents") == ["paper", "pid"]
-    with pytest.raises(ValueError, match="unknown suite 'v9'; valid: v1"):
+    with pytest.raises(ValueError, match="unknown suite 'v9'; valid: nav-v1, v1"):
         scenarios.select([], ["nominal"], suite="v9")
     with pytest.raises(SystemExit) as exc:
         cli.main(["list", "--suite", "v9"])
