@@ -31,6 +31,7 @@ from annav_gym.envs.core import validate_actions
 from annav_gym.nav.config import NavigationConfig, resolve_config
 from annav_gym.nav.core import NavCore, draw_episode
 from annav_gym.nav.env import TRAIL_POINTS, check_path, single_spaces
+from annav_gym.nav.grid import robot_radius_m
 from annav_gym.nav.maps import NavMap
 
 
@@ -91,6 +92,7 @@ class NavigationVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.obs_index = dict(self.core.task.index)
         self.beam_angles = self.core.task.beam_angles.copy()
+        self.robot_radius_m = robot_radius_m(self.nominal)
         self.render_mode, self.render_robot = render_mode, int(render_robot)
         self.trail: deque[tuple[float, float]] = deque(maxlen=TRAIL_POINTS)
         self.path_overlays: list[np.ndarray | None] = [None] * self.num_envs
@@ -237,7 +239,8 @@ class NavigationVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
 def _with_masks(info: dict[str, Any]) -> dict[str, Any]:
     """Add Gymnasium's ``_key`` masks (which robots have ``key``: all of them, every step)."""
-    n = len(info["time_s"])
+    every = np.ones(len(info["time_s"]), dtype=bool)
+    every.flags.writeable = False  # one read-only mask, shared by the keys of this step
     for key in [k for k in info if not k.startswith("_")]:
-        info[f"_{key}"] = np.ones(n, dtype=bool)
+        info[f"_{key}"] = every
     return info
