@@ -75,3 +75,25 @@ def test_planner_replans_after_a_shove():
     agent.predict(shoved)
     assert agent.replans[0] == 1
     assert agent.episode_metrics(0)["replans"] == 1.0
+
+
+def test_planner_replans_around_an_obstacle_missing_from_its_map():
+    from agents.paper import KanayamaPIDAgent
+    from annav_gym.nav.maps import NavMap
+    from annav_gym.nav.shapes import MovingCircle
+
+    # a disc on the straight line to the goal that the static map does not know (a
+    # "moving" disc at rest): only the range sensor sees it
+    hidden = MovingCircle(3.5, 3.5, 0.4, 0.0, 0.0)
+    nav_map = NavMap((0.0, 0.0, 7.0, 7.0), (), (1.0, 3.5, 0.0), (6.0, 3.5), moving=(hidden,))
+    env = gym.make("annav/Navigation-v0", map=nav_map)
+    obs, info = env.reset(seed=0)
+    agent = PlannerTrackerAgent(AgentContext.from_env(env), KanayamaPIDAgent)
+    agent.on_reset(0, info)
+    for k in range(1500):
+        u, _ = agent.predict(obs, episode_start=np.array([k == 0]))
+        obs, _, term, trunc, info = env.step(u)
+        if term or trunc:
+            break
+    assert info["goal_reached"] and not info["collided"]
+    assert agent.replans[0] >= 1
