@@ -270,11 +270,11 @@ class PlannerTrackerAgent(BaseAgent):
                 turn_threshold_rad=max(planner.turn_threshold_rad, self.config.moving_turn_rad),
             )
         new = plan_path(cm, (pose[0], pose[1], pose[2]), goal, planner, max(v_now, 0.0))
-        if new is None and why == "blocked":  # the returns close the way: keep the old one
-            new = path
-        if self.last_try[i] >= 0:  # not the episode's first plan
-            self.replans[i] += 1
+        first = self.last_try[i] < 0
         self.last_try[i] = self.step[i]
+        if new is None and why == "blocked":  # the returns close the way: keep the old plan
+            return
+        self.replans[i] += 0 if first else 1
         self.paths[i], self.plan_step[i] = new, self.step[i]
 
     # ---------------------------------------------------------------- acting
