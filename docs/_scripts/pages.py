@@ -248,7 +248,8 @@ def scenario_page() -> str:
         "Generated at build time from `benchmarks.scenarios` (the list `annav-bench list` "
         "prints). A *scenario* fixes everything about an episode but the agent and the seed: "
         "the environment (a `TrackingConfig`: reference, robot, perturbations, start offset "
-        "and its jitter), the episode length, the seed policy and any agent settings it "
+        "and its jitter; or a `NavigationConfig`: map difficulty, robot, perturbations), "
+        "the episode length, the seed policy and any agent settings it "
         "prescribes. A *suite* is a frozen, versioned set of scenarios: changing one means a "
         "new suite, so published numbers stay comparable. Suite `v2` has a `tune` split "
         "(for model selection and tuning) and a `test` split (held out; the headline tables "
@@ -267,10 +268,13 @@ def scenario_page() -> str:
         )  # fmt: skip
         lines += [f"## Suite `{suite}`", "",
                   f"{len(chosen)} scenarios" + (f" ({count})." if count else "."), "",
-                  "| scenario | description | tags | steps | trajectory | robot |",
+                  "| scenario | description | tags | steps | reference or map | robot |",
                   "|---|---|---|---:|---|---|"]  # fmt: skip
         for s in chosen:
-            traj = s.env.trajectory if isinstance(s.env.trajectory, str) else "custom"
+            if s.task == "navigation":  # a NavigationConfig: a map, not a reference
+                traj = "custom map" if s.env.map is not None else f"{s.env.difficulty} maps"
+            else:
+                traj = s.env.trajectory if isinstance(s.env.trajectory, str) else "custom"
             robot = s.env.robot if isinstance(s.env.robot, str) else "custom"
             desc = s.description.replace("|", "\\|")
             lines.append(f"| `{s.name}` | {desc} | {', '.join(s.tags)} | {s.steps} | "
