@@ -103,6 +103,10 @@ class TrackingCore:
         control_dt: Control period [s].
         physics_dt: Physics step [s]; ``control_dt`` must be an integer multiple.
         walls: Static walls shared by all robots.
+        noise_block: Sensor-noise draws made ahead per robot (see
+            :class:`~annav_gym.envs.events.PerturbationRuntime`; above 1 only for
+            generators nobody else draws from, and the owner calls ``events.settle``
+            before it draws a robot's next episode).
     """
 
     def __init__(
@@ -113,6 +117,8 @@ class TrackingCore:
         control_dt: float,
         physics_dt: float,
         walls: Sequence[Wall] = (),
+        *,
+        noise_block: int = 1,
     ) -> None:
         self.n_substeps = validate_substeps(control_dt, physics_dt)
         self.n, self.nominal, self.control_dt = n, nominal, float(control_dt)
@@ -121,7 +127,7 @@ class TrackingCore:
             n, task, self.control_dt, nominal.wheel.radius_m, nominal.wheel.track_m, self.v_max
         )
         self.world = DiffDriveWorld(nominal, n_robots=n, physics_dt=physics_dt, walls=walls)
-        self.events = PerturbationRuntime(n, nominal, self.control_dt)
+        self.events = PerturbationRuntime(n, nominal, self.control_dt, noise_block)
         self.u_prev = np.zeros((n, 2))
         self.u_applied = np.zeros((n, 2))
         self.clipped_total = np.zeros(n, dtype=np.int64)
@@ -141,12 +147,35 @@ class TrackingCore:
         rng: np.random.Generator,
     ) -> None:
         """Start a new episode for robot ``i`` (standing at its reference start + offset)."""
-        self.task.set_trajectory(i, trajectory)
-        self._set_true_robot(i, perturbations.offsets.apply(self.nominal))
-        self.world.reset(i, self.task.start_pose(i, offset))
-        self.events.reset(i, perturbations, rng)
-        self.u_prev[i] = self.u_applied[i] = 0.0
-        self.clipped_total[i] = 0
+        self.reset_robots([i], [(trajectory, offset, perturbations)], [rng])
+
+    def reset_robots(
+        self,
+        robots: Sequence[int],
+        episodes: Sequence[tuple[Trajectory, np.ndarray, Perturbations]],
+        rngs: Sequence[np.random.Generator],
+    ) -> None:
+        """Start new episodes for robots ``robots[k]``: ``episodes[k]`` with ``rngs[k]``.
+
+        Every robot ends as :meth:`reset_robot` leaves it, but the references, bodies and
+        per-robot arrays are set in one batch. Invalid trajectories or robots raise
+        ``ValueError`` before any robot changed.
+
+        Args:
+            robots: Robot indices (distinct).
+            episodes: ``(trajectory, offset [dx m, dy m, dtheta rad], perturbations)``.
+            rngs: Each robot's generator (push directions at reset, sensor noise later).
+        """
+        true = [perturbations.offsets.apply(self.nominal) for _, _, perturbations in episodes]
+        self.task.set_trajectories(robots, [trajectory for trajectory, _, _ in episodes])
+        for i, params in zip(robots, true, strict=True):
+            self._set_true_robot(i, params)
+        poses = [self.task.start_pose(i, offset) for i, (_, offset, _) in zip(robots, episodes)]
+        self.world.reset_many(robots, poses)
+        for i, (_, _, perturbations), rng in zip(robots, episodes, rngs, strict=True):
+            self.events.reset(i, perturbations, rng)
+        self.u_prev[robots] = self.u_applied[robots] = 0.0
+        self.clipped_total[robots] = 0
 
     def _set_true_robot(self, i: int, params: RobotParams) -> None:
         self.world.set_params(i, params)

@@ -58,43 +58,83 @@ class PerturbationRuntime:
         n: Number of robots.
         nominal: The nominal robot (parameter changes are offsets from it).
         control_dt: Control period [s].
+        noise_block: Observations whose sensor noise is drawn at once per robot (see
+            :meth:`draw_noise`); 1 draws at every observation.
     """
 
-    def __init__(self, n: int, nominal: RobotParams, control_dt: float) -> None:
+    def __init__(
+        self, n: int, nominal: RobotParams, control_dt: float, noise_block: int = 1
+    ) -> None:
+        if not (isinstance(noise_block, int) and noise_block >= 1):
+            raise ValueError(f"noise_block must be an int >= 1, got {noise_block!r}")
         self.n, self.nominal, self.control_dt = n, nominal, control_dt
         self.noise = np.zeros((n, 5))
         self.noise_std = np.zeros((n, 5))
         self.delay = np.zeros(n, dtype=np.int64)
         self.delay_line = np.zeros((n, MAX_DELAY_STEPS + 1, 2))
         self.changes: list[list[tuple[float, RobotParams]]] = [[] for _ in range(n)]
-        self.pushes: list[list[tuple[float, float, np.ndarray]]] = [[] for _ in range(n)]
         self.rngs: list[np.random.Generator] = [np.random.default_rng(0)] * n
         self.eventful: set[int] = set()
         self.noisy: set[int] = set()
         self.delayed = False
+        # pushes as arrays (robot, slot): [start, stop) [s] and world force [fx, fy, torque]
+        self.push_window = np.full((n, 0, 2), math.inf)
+        self.push_force = np.zeros((n, 0, 3))
+        self._changing: set[int] = set()  # robots with scheduled changes still to come
+        self._has_push = np.zeros(n, dtype=bool)
+        self._push_rows: np.ndarray | None = None  # flatnonzero(_has_push), when known
+        self._is_noisy = np.zeros(n, dtype=bool)
+        self._noisy_rows: np.ndarray | None = None
+        # noise drawn ahead in blocks of noise_block observations (see draw_noise)
+        self.noise_block = noise_block
+        self._ahead = np.zeros((n, noise_block, 5)) if noise_block > 1 else np.zeros((n, 0, 5))
+        self._cursor = np.full(n, noise_block, dtype=np.int64)
+        self._block_state: list[dict | None] = [None] * n
+
+    @property
+    def pushes(self) -> list[list[tuple[float, float, np.ndarray]]]:
+        """Each robot's pushes as ``(start s, stop s, [fx N, fy N, torque N m])``."""
+        return [
+            [(float(a), float(b), f.copy()) for (a, b), f in zip(w, fs, strict=True) if a < math.inf]
+            for w, fs in zip(self.push_window, self.push_force, strict=True)
+        ]
 
     def reset(self, i: int, perturbations: Perturbations, rng: np.random.Generator) -> None:
         """Robot ``i``'s new episode: schedule its events, noise and delay.
 
         Push directions not given are drawn from ``rng`` here (one uniform per push, in
-        order); the sensor noise of every later observation comes from ``rng`` too.
+        order); the sensor noise of every later observation comes from ``rng`` too. With
+        ``noise_block > 1`` the caller settles the robot's old generator (:meth:`settle`)
+        before it draws the episode.
+
+        Raises:
+            RuntimeError: Robot ``i``'s generator was not settled.
         """
+        if self._block_state[i] is not None:
+            raise RuntimeError(f"settle robot {i}'s generator before drawing its next episode")
         self.rngs[i] = rng
         self.changes[i] = [(c.time_s, c.offsets.apply(self.nominal)) for c in perturbations.changes]
-        self.pushes[i] = []
-        for push in perturbations.pushes:
+        (self._changing.add if self.changes[i] else self._changing.discard)(i)
+        pushes = perturbations.pushes
+        if len(pushes) > self.push_window.shape[1]:
+            grow = len(pushes) - self.push_window.shape[1]
+            self.push_window = np.concatenate(
+                (self.push_window, np.full((self.n, grow, 2), math.inf)), axis=1
+            )
+            self.push_force = np.concatenate((self.push_force, np.zeros((self.n, grow, 3))), axis=1)
+        self.push_window[i] = math.inf
+        self.push_force[i] = 0.0
+        for k, push in enumerate(pushes):
             direction = push.direction_rad
             if direction is None:
                 direction = float(rng.uniform(-math.pi, math.pi))
-            force = np.array(
-                [
-                    push.force_n * math.cos(direction),
-                    push.force_n * math.sin(direction),
-                    push.torque_nm,
-                ]
-            )
-            self.pushes[i].append((push.time_s, push.time_s + push.duration_s, force))
-        (self.eventful.add if self.changes[i] or self.pushes[i] else self.eventful.discard)(i)
+            self.push_window[i, k] = (push.time_s, push.time_s + push.duration_s)
+            self.push_force[i, k] = (push.force_n * math.cos(direction),
+                                     push.force_n * math.sin(direction), push.torque_nm)  # fmt: skip
+        if bool(pushes) != self._has_push[i]:
+            self._has_push[i] = bool(pushes)
+            self._push_rows = None
+        (self.eventful.add if self.changes[i] or pushes else self.eventful.discard)(i)
         noise = perturbations.noise
         self.noise_std[i] = (
             noise.position_std_m,
@@ -104,7 +144,10 @@ class PerturbationRuntime:
             noise.wheel_speed_std_radps,
         )
         self.noise[i] = 0.0
-        (self.noisy.add if noise.active else self.noisy.discard)(i)
+        if noise.active != (i in self.noisy):
+            (self.noisy.add if noise.active else self.noisy.discard)(i)
+            self._is_noisy[i] = noise.active
+            self._noisy_rows = None
         self.delay[i] = perturbations.actuation_delay_steps
         self.delayed = bool(self.delay.any())
         self.delay_line[i] = 0.0
@@ -122,16 +165,24 @@ class PerturbationRuntime:
             set_robot: Called with ``(i, params)`` when robot ``i``'s true robot changes.
             push: (N, 3) world-frame push ``[fx N, fy N, torque N m]`` for this step.
         """
-        for i in self.eventful:
-            t = step_index[i] * self.control_dt + _EPS_S
+        t = step_index * self.control_dt + _EPS_S
+        for i in sorted(self._changing):
             changes = self.changes[i]
-            while changes and changes[0][0] <= t:
+            while changes and changes[0][0] <= t[i]:
                 set_robot(i, changes.pop(0)[1])
-            row = push[i]
-            row[:] = 0.0
-            for start, stop, force in self.pushes[i]:
-                if start <= t < stop:
-                    row += force
+            if not changes:
+                self._changing.discard(i)
+        if self._push_rows is None:
+            self._push_rows = np.flatnonzero(self._has_push)
+        rows = self._push_rows
+        if len(rows):
+            now = t[rows, None]
+            window = self.push_window[rows]
+            on = (window[:, :, 0] <= now) & (now < window[:, :, 1])
+            total = np.zeros((len(rows), 3))
+            for k in range(on.shape[1]):  # in order, as the pushes were given
+                total += np.where(on[:, k, None], self.push_force[rows, k], 0.0)
+            push[rows] = total
 
     def delayed_volts(self, u: np.ndarray, step_index: np.ndarray) -> np.ndarray:
         """The (N, 2) voltages reaching the motors this step when commands ``u`` are given."""
@@ -143,7 +194,48 @@ class PerturbationRuntime:
         return self.delay_line[rows, (k - self.delay) % (MAX_DELAY_STEPS + 1)]
 
     def draw_noise(self, redraw: Sequence[int] | None = None) -> np.ndarray:
-        """(N, 5) sensor noise of this observation (new draws for ``redraw`` or all noisy)."""
-        for i in self.noisy if redraw is None else self.noisy.intersection(redraw):
-            self.noise[i] = self.rngs[i].normal(0.0, 1.0, 5) * self.noise_std[i]
+        """(N, 5) sensor noise of this observation (new draws for ``redraw`` or all noisy).
+
+        Each robot's noise is ``rng.normal(0, 1, 5) * std`` per observation, from its own
+        generator. With ``noise_block = B > 1`` the normals of the next ``B`` observations
+        are drawn at once (the same numbers: the generator fills them in order) and
+        :meth:`settle` later puts the generator where the one-by-one draws would have left
+        it, so the streams are exactly those of ``B = 1``.
+        """
+        if self.noise_block == 1:
+            for i in self.noisy if redraw is None else self.noisy.intersection(redraw):
+                self.noise[i] = self.rngs[i].normal(0.0, 1.0, 5) * self.noise_std[i]
+            return self.noise
+        if self._noisy_rows is None:
+            self._noisy_rows = np.flatnonzero(self._is_noisy)
+        rows = self._noisy_rows
+        if redraw is not None:
+            rows = rows[np.isin(rows, np.asarray(redraw, dtype=np.int64))]
+        if not len(rows):
+            return self.noise
+        block, cursor = self.noise_block, self._cursor
+        for i in rows[cursor[rows] >= block]:
+            rng = self.rngs[i]
+            self._block_state[i] = rng.bit_generator.state
+            self._ahead[i] = rng.normal(0.0, 1.0, (block, 5))
+            cursor[i] = 0
+        self.noise[rows] = self._ahead[rows, cursor[rows]] * self.noise_std[rows]
+        cursor[rows] += 1
         return self.noise
+
+    def settle(self, rows: Sequence[int] | np.ndarray) -> None:
+        """Bring the generators of ``rows`` to where one-by-one noise draws would leave them.
+
+        Call it before anything else draws from them (see :meth:`draw_noise`).
+        """
+        for i in rows:
+            state = self._block_state[i]
+            if state is None:
+                continue
+            used = int(self._cursor[i])
+            if used < self.noise_block:  # rewind, then draw exactly what was used
+                rng = self.rngs[i]
+                rng.bit_generator.state = state
+                rng.normal(0.0, 1.0, (used, 5))
+            self._block_state[i] = None
+            self._cursor[i] = self.noise_block

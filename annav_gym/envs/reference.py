@@ -1,17 +1,20 @@
 """Reference rows at the control instants, in bounded memory.
 
 A trajectory is sampled analytically at ``t_k = k * dt`` in aligned chunks of rows
-``[c * chunk, (c + 1) * chunk)`` (:class:`ReferenceTable`, a few recent chunks kept), and
-each robot's kernel reads a fixed-size window of those rows around its current step
-(:class:`ReferenceWindow`, re-based when the robot nears its end). Memory therefore stays
-bounded however long an episode runs, and every row is exactly the float64 that
-``trajectory.sample(k * dt)`` gives within any batch of two or more times (the closed-form
-samples do not depend on how the times are batched).
+(:class:`ReferenceTable`: a short first chunk, so that an episode that ends early samples
+little, then chunks of ``chunk`` rows; a few recent chunks kept), one table per trajectory
+object, shared by every robot that follows it. Each robot's kernel reads a short window of
+those rows around its current step (:class:`ReferenceWindow`, re-based when the robot
+nears its end, robots on one table together). Memory therefore stays bounded however long
+an episode runs, and every row is exactly the float64 that ``trajectory.sample(k * dt)``
+gives within any batch of two or more times (the closed-form samples do not depend on how
+the times are batched; ``tests/annav_gym/test_reference.py`` checks every family).
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -19,26 +22,51 @@ from annav_gym.trajectories import REFERENCE_COLUMNS, Trajectory, as_array
 
 N_COLUMNS = len(REFERENCE_COLUMNS)
 CHUNK_ROWS = 1024
-"""Rows sampled at a time (and the headroom of a window between re-basings)."""
+"""Rows sampled at a time after the first chunk."""
+FIRST_CHUNK_ROWS = 256
+"""Rows of a trajectory's first chunk (what a reset samples)."""
+WINDOW_ROWS = 128
+"""Rows of each robot's window (at least twice the preview span, see ReferenceWindow)."""
 
 
 class ReferenceTable:
     """A trajectory sampled at the control instants ``k * dt`` in aligned chunks.
+
+    Chunk 0 holds rows ``[0, first)``, chunk ``c >= 1`` rows
+    ``[first + (c - 1) chunk, first + c chunk)``.
 
     Args:
         trajectory: Any :class:`~annav_gym.trajectories.Trajectory`.
         dt: Control period [s].
         chunk: Rows per chunk (>= 2).
         keep: Chunks kept (least recently used ones are dropped and re-sampled if needed).
+        first: Rows of chunk 0 (>= 2; default ``chunk``).
     """
 
     def __init__(
-        self, trajectory: Trajectory, dt: float, chunk: int = CHUNK_ROWS, keep: int = 3
+        self,
+        trajectory: Trajectory,
+        dt: float,
+        chunk: int = CHUNK_ROWS,
+        keep: int = 3,
+        first: int | None = None,
     ) -> None:
-        if chunk < 2 or keep < 1:
-            raise ValueError(f"ReferenceTable needs chunk >= 2 and keep >= 1, got {chunk}, {keep}")
+        first = chunk if first is None else first
+        if chunk < 2 or keep < 1 or first < 2:
+            raise ValueError(
+                f"ReferenceTable needs chunk >= 2, keep >= 1 and first >= 2, "
+                f"got {chunk}, {keep}, {first}"
+            )
         self.trajectory, self.dt, self.chunk, self.keep = trajectory, dt, chunk, keep
+        self.first = first
         self._chunks: OrderedDict[int, np.ndarray] = OrderedDict()
+
+    def _locate(self, row: int) -> tuple[int, int]:
+        """(chunk, offset in it) of ``row``."""
+        if row < self.first:
+            return 0, row
+        c, offset = divmod(row - self.first, self.chunk)
+        return c + 1, offset
 
     def _get(self, c: int) -> np.ndarray:
         rows = self._chunks.get(c)
@@ -46,7 +74,9 @@ class ReferenceTable:
             if c != next(reversed(self._chunks)):
                 self._chunks.move_to_end(c)
             return rows
-        t = np.arange(c * self.chunk, (c + 1) * self.chunk) * self.dt
+        start = 0 if c == 0 else self.first + (c - 1) * self.chunk
+        stop = self.first if c == 0 else start + self.chunk
+        t = np.arange(start, stop) * self.dt
         rows = as_array(self.trajectory.sample(t))
         if not np.all(np.isfinite(rows)) or np.any(rows[:, 3] <= 0):
             raise ValueError(
@@ -60,15 +90,13 @@ class ReferenceTable:
 
     def fill(self, out: np.ndarray, start: int) -> None:
         """Write rows ``start .. start + len(out) - 1`` into ``out`` (shape (L, 7))."""
-        c, offset = divmod(start, self.chunk)
+        c, offset = self._locate(start)
         n = out.shape[0]
-        if offset == 0 and n == self.chunk:  # a reset's window: exactly one chunk
-            out[:] = self._get(c)
-            return
         done = 0
         while done < n:
-            take = min(self.chunk - offset, n - done)
-            out[done : done + take] = self._get(c)[offset : offset + take]
+            rows = self._get(c)
+            take = min(rows.shape[0] - offset, n - done)
+            out[done : done + take] = rows[offset : offset + take]
             done, c, offset = done + take, c + 1, 0
 
     def rows(self, start: int, stop: int) -> np.ndarray:
@@ -76,6 +104,11 @@ class ReferenceTable:
         out = np.empty((stop - start, N_COLUMNS))
         self.fill(out, start)
         return out
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the sampled chunks held."""
+        return sum(rows.nbytes for rows in self._chunks.values())
 
 
 class ReferenceWindow:
@@ -91,10 +124,12 @@ class ReferenceWindow:
             updates it in place (then calls :meth:`advance`).
         dt: Control period [s].
         span: Rows read beyond the current one (preview stride times preview points).
-        chunk: Rows per sampled chunk; the window holds ``max(chunk, 2 (span + 1))`` rows
-            (one chunk by default, so a reset copies one chunk).
+        chunk: Rows per sampled chunk (see :class:`ReferenceTable`; its first chunk has
+            ``min(chunk, FIRST_CHUNK_ROWS)`` rows).
         base: (N,) float64 array to keep ``base`` in (e.g. a column of the kernel's
             per-robot constants, so the kernel needs no extra argument); default: its own.
+        rows: Window rows ``W`` wanted (default ``min(chunk, WINDOW_ROWS)``); the window
+            holds ``max(rows, 2 (span + 1))``.
     """
 
     def __init__(
@@ -104,11 +139,15 @@ class ReferenceWindow:
         span: int,
         chunk: int = CHUNK_ROWS,
         base: np.ndarray | None = None,
+        rows: int | None = None,
     ) -> None:
         n = step.shape[0]
         self.step, self.dt, self.span, self.chunk = step, dt, span, chunk
+        self.first = min(chunk, FIRST_CHUNK_ROWS)
         self.references: list[ReferenceTable | None] = [None] * n
-        self.table = np.zeros((n, max(chunk, 2 * (span + 1)), N_COLUMNS))
+        self._shared: dict[int, tuple[ReferenceTable, int]] = {}  # id(trajectory) -> (table, users)
+        width = max(min(chunk, WINDOW_ROWS) if rows is None else rows, 2 * (span + 1))
+        self.table = np.zeros((n, width, N_COLUMNS))
         self.base = np.zeros(n) if base is None else base  # whole steps, exact in float64
         self.base[:] = 0.0
         self.max_row = 0  # >= max(step - base), tracked without a reduction per step
@@ -123,13 +162,45 @@ class ReferenceWindow:
 
         The caller sets ``step[i] = 0`` (before or after).
         """
-        ref = next((r for r in self.references if r is not None and r.trajectory is trajectory),
-                   None)  # fmt: skip
+        self.set_trajectories([i], [trajectory])
+
+    def set_trajectories(self, robots: Sequence[int], trajectories: Sequence[Trajectory]) -> None:
+        """Robots ``robots[k]`` follow ``trajectories[k]`` from step 0, in one batch.
+
+        Raises:
+            ValueError: A trajectory gives non-finite rows or ``v_r <= 0`` (checked before
+                anything changed).
+        """
+        heads: dict[int, tuple[ReferenceTable, np.ndarray]] = {}
+        for trajectory in trajectories:  # sample (and check) every new table first
+            key = id(trajectory)
+            if key not in heads:
+                shared = self._shared.get(key)
+                ref = shared[0] if shared else ReferenceTable(
+                    trajectory, self.dt, self.chunk, keep=2, first=self.first
+                )
+                heads[key] = (ref, ref.rows(0, self.table.shape[1]))
+        for i, trajectory in zip(robots, trajectories, strict=True):
+            ref, head = heads[id(trajectory)]
+            self._release(i)
+            table, users = self._shared.get(id(trajectory), (ref, 0))
+            self._shared[id(trajectory)] = (table, users + 1)
+            self.references[i] = ref
+            self.table[i] = head
+            self.base[i] = self.step[i] = 0  # max_row stays an upper bound: good enough
+
+    def _release(self, i: int) -> None:
+        """Robot ``i`` stops following its trajectory (its table goes with the last user)."""
+        ref = self.references[i]
         if ref is None:
-            ref = ReferenceTable(trajectory, self.dt, self.chunk)
-        ref.fill(self.table[i], 0)  # raises before anything changed if the trajectory is bad
-        self.references[i] = ref
-        self.base[i] = self.step[i] = 0  # max_row stays an upper bound: good enough
+            return
+        key = id(ref.trajectory)
+        table, users = self._shared[key]
+        if users <= 1:
+            del self._shared[key]
+        else:
+            self._shared[key] = (table, users - 1)
+        self.references[i] = None
 
     def advance(self) -> None:
         """Note that every robot's step moved on by one."""
@@ -141,14 +212,41 @@ class ReferenceWindow:
             self.rebase()
 
     def rebase(self) -> None:
-        """Re-base, at its current step, every window that ends within ``span`` rows."""
-        for i in np.flatnonzero(self.row + self.span >= self.table.shape[1]):
-            ref = self.references[i]
-            self.base[i] = self.step[i]
-            if ref is not None:  # (a robot never reset reads its zero rows)
-                ref.fill(self.table[i], int(self.base[i]))
-        self.max_row = int(self.row.max())
+        """Re-base, at its current step, every window that ends within ``span`` rows.
+
+        Robots on one table are served by one read of the rows they need.
+        """
+        width = self.table.shape[1]
+        row = self.row
+        due = np.flatnonzero(row + self.span >= width)
+        if len(due):
+            self.base[due] = self.step[due]
+            groups: dict[int, list[int]] = {}
+            for i in due.tolist():
+                ref = self.references[i]
+                if ref is not None:  # (a robot never reset reads its zero rows)
+                    groups.setdefault(id(ref), []).append(i)
+            for members in groups.values():
+                ref = self.references[members[0]]
+                assert ref is not None
+                if len(members) == 1:
+                    ref.fill(self.table[members[0]], int(self.step[members[0]]))
+                    continue
+                rows = np.array(members)
+                steps = self.step[rows]
+                low, high = int(steps.min()), int(steps.max()) + width
+                # hold every chunk the group reads (no re-sampling from one step to the next)
+                ref.keep = max(ref.keep, ref._locate(high - 1)[0] - ref._locate(low)[0] + 1)
+                span = ref.rows(low, high)
+                self.table[rows] = span[(steps - low)[:, None] + np.arange(width)]
+            row = self.row
+        self.max_row = int(row.max())
 
     def current(self, i: int) -> np.ndarray:
         """Robot ``i``'s reference row at its current step (a view)."""
         return self.table[i, int(self.step[i] - self.base[i])]
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held: the window table and every sampled chunk (shared ones once)."""
+        return self.table.nbytes + sum(ref.nbytes for ref, _ in self._shared.values())

@@ -12,6 +12,7 @@ in the observation; those go to ``info``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numba
@@ -311,7 +312,11 @@ class TrackingTask:
 
     def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
         """Robot ``i`` follows ``trajectory`` from control step 0 (at its reset)."""
-        self.window.set_trajectory(i, trajectory)
+        self.window.set_trajectories([i], [trajectory])
+
+    def set_trajectories(self, robots: Sequence[int], trajectories: Sequence[Trajectory]) -> None:
+        """Robots ``robots[k]`` follow ``trajectories[k]`` from control step 0, in one batch."""
+        self.window.set_trajectories(robots, trajectories)
 
     def set_true_geometry(self, i: int, radius_m: float, track_m: float) -> None:
         """Robot ``i``'s true wheel radius and track (slip in ``info``; encoders keep nominal)."""

@@ -28,6 +28,29 @@ from annav_gym.physics import core
 from annav_gym.physics.batch_io import BodyIO
 from annav_gym.physics.rows import derive_row
 
+def _body_setters() -> tuple[Any, ...]:
+    """Setters of a body's angle, position, velocity, angular velocity, force and torque.
+
+    The C functions pymunk's own property setters call, called directly when this pymunk
+    exposes them (a property assignment costs a few microseconds more per field).
+    """
+    try:
+        from pymunk._chipmunk_cffi import lib
+
+        fns = (lib.cpBodySetAngle, lib.cpBodySetPosition, lib.cpBodySetVelocity,
+               lib.cpBodySetAngularVelocity, lib.cpBodySetForce, lib.cpBodySetTorque)  # fmt: skip
+        probe = pymunk.Body(1.0, 1.0)
+        fns[1](probe._body, (1.5, -2.5))
+        if tuple(probe.position) != (1.5, -2.5):
+            raise AttributeError("cpBodySetPosition")
+        return tuple(lambda body, value, fn=fn: fn(body._body, value) for fn in fns)
+    except (ImportError, AttributeError, TypeError):
+        names = ("angle", "position", "velocity", "angular_velocity", "force", "torque")
+        return tuple(lambda body, value, name=name: setattr(body, name, value) for name in names)
+
+
+_SETTERS = _body_setters()
+
 ROBOT_COLLISION_TYPE = 1
 WALL_COLLISION_TYPE = 2
 
@@ -194,25 +217,37 @@ class DiffDriveWorld:
 
         The wheels start rolling without slip at the given velocity, currents at zero.
         """
-        x, y, th = (float(v) for v in pose)
-        v, w = (float(u) for u in velocity)
-        prm = self.params[k]
-        axle_x = -prm.chassis.com_offset_m
-        c, s = math.cos(th), math.sin(th)
-        body = self.bodies[k]
-        body.angle = th
-        body.position = (x - c * axle_x, y - s * axle_x)
-        # velocity of the centre of mass: v along heading plus w x r_(axle->com)
-        body.velocity = (v * c + w * s * axle_x, v * s - w * c * axle_x)
-        body.angular_velocity = w
-        body.force = (0.0, 0.0)
-        body.torque = 0.0
-        r, b = prm.wheel.radius_m, 0.5 * prm.wheel.track_m
-        self.wheel[k] = ((v - w * b) / r, (v + w * b) / r, 0.0, 0.0)
-        self.push[k] = 0.0
-        self.diag[k] = 0.0
-        self.collided[k] = False
-        self.space.reindex_shapes_for_body(body)
+        self.reset_many([k], [pose], [velocity])
+
+    def reset_many(
+        self,
+        robots: Sequence[int],
+        poses: Sequence[Sequence[float]] | np.ndarray,
+        velocities: Sequence[Sequence[float]] | np.ndarray | None = None,
+    ) -> None:
+        """:meth:`reset` robots ``robots[j]`` to ``poses[j]`` (and ``velocities[j]``) at once."""
+        set_angle, set_position, set_velocity, set_omega, set_force, set_torque = _SETTERS
+        for j, k in enumerate(robots):
+            x, y, th = (float(v) for v in poses[j])
+            v, w = (0.0, 0.0) if velocities is None else (float(u) for u in velocities[j])
+            prm = self.params[k]
+            axle_x = -prm.chassis.com_offset_m
+            c, s = math.cos(th), math.sin(th)
+            body = self.bodies[k]
+            set_angle(body, th)
+            set_position(body, (x - c * axle_x, y - s * axle_x))
+            # velocity of the centre of mass: v along heading plus w x r_(axle->com)
+            set_velocity(body, (v * c + w * s * axle_x, v * s - w * c * axle_x))
+            set_omega(body, w)
+            set_force(body, (0.0, 0.0))
+            set_torque(body, 0.0)
+            r, b = prm.wheel.radius_m, 0.5 * prm.wheel.track_m
+            self.wheel[k] = ((v - w * b) / r, (v + w * b) / r, 0.0, 0.0)
+            if self.walls:  # (without walls the bodies have no shapes to reindex)
+                self.space.reindex_shapes_for_body(body)
+        self.push[robots] = 0.0
+        self.diag[robots] = 0.0
+        self.collided[robots] = False
 
     # ---------------------------------------------------------------- stepping
     def _read_state(self) -> np.ndarray:

@@ -34,6 +34,10 @@ from annav_gym.envs.core import TrackingCore, validate_actions
 from annav_gym.envs.episodes import EpisodeSource
 from annav_gym.envs.tracking import single_spaces
 
+NOISE_BLOCK = 32
+"""Observations of sensor noise each robot's generator draws at once (exactly the same
+numbers: see :meth:`~annav_gym.envs.events.PerturbationRuntime.draw_noise`)."""
+
 
 class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     """N robots of ``annav/Tracking-v0`` (or ``-Random-v0``) stepped together.
@@ -88,7 +92,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.episodes = EpisodeSource(cfg)
         self.nominal = self.episodes.nominal
         self.core = TrackingCore(self.num_envs, self.nominal, cfg.task, cfg.control_dt,
-                                 cfg.physics_dt, cfg.walls)  # fmt: skip
+                                 cfg.physics_dt, cfg.walls, noise_block=NOISE_BLOCK)  # fmt: skip
         self.control_dt, self.v_max = self.core.control_dt, self.core.v_max
         self.single_observation_space, self.single_action_space = single_spaces(self.core)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -102,13 +106,19 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._no_clip = np.zeros(self.num_envs, dtype=np.int64)
 
-    def _reset_robot(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
-        if seed is not None or self._rngs[i] is None:
-            self._rngs[i] = seeding.np_random(seed)[0]
-        rng = self._rngs[i]
-        assert rng is not None
-        trajectory, offset, perturbations = self.episodes.draw(rng, options)
-        self.core.reset_robot(i, trajectory, offset, perturbations, rng)
+    def _reset_robots(
+        self, rows: Sequence[int], seeds: Sequence[int | None], options: dict[str, Any] | None
+    ) -> None:
+        """New episodes for ``rows`` (``seeds[k]`` seeds robot ``rows[k]``), in one batch."""
+        self.core.events.settle(rows)  # the generators as if noise were drawn step by step
+        rngs = []
+        for i, seed in zip(rows, seeds, strict=True):
+            rng = self._rngs[i]
+            if seed is not None or rng is None:
+                rng = self._rngs[i] = seeding.np_random(seed)[0]
+            rngs.append(rng)
+        episodes = [self.episodes.draw(rng, options) for rng in rngs]
+        self.core.reset_robots(rows, episodes, rngs)
 
     def reset(
         self,
@@ -146,8 +156,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             raise ValueError("the first reset must reset every robot (no reset_mask)")
         rows = np.flatnonzero(mask)
         self._needs_reset = True  # stays so if a robot's reset raises (full reset needed)
-        for i in rows:
-            self._reset_robot(int(i), seeds[i], options)
+        self._reset_robots(rows.tolist(), [seeds[i] for i in rows], options)
         self._needs_reset = False
         self._autoreset[rows] = False
         obs = self.core.observe(None if mask.all() else rows.tolist())
@@ -168,8 +177,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             if self.autoreset_mode == AutoresetMode.NEXT_STEP
             else ()
         )
-        for i in restart:
-            self._reset_robot(int(i), None, None)
+        if len(restart):
+            self._reset_robots(restart.tolist(), [None] * len(restart), None)
         obs = self.core.observe()
         reward = self.core.task.reward.copy()
         terminated = self.core.task.lost | self.core.collided
@@ -185,8 +194,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             rows = np.flatnonzero(done)
             info["final_obs"], info["_final_obs"] = obs.copy(), done.copy()
             info["final_info"], info["_final_info"] = info.copy(), done.copy()
-            for i in rows:
-                self._reset_robot(int(i), None, None)
+            self._reset_robots(rows.tolist(), [None] * len(rows), None)
             obs = self.core.observe(rows.tolist())
         else:
             self._autoreset = done

@@ -8,7 +8,7 @@ import pytest
 
 import annav_gym.envs.task as task_module
 from annav_gym.envs import TaskConfig, TrackingEnv
-from annav_gym.envs.reference import CHUNK_ROWS, ReferenceTable, ReferenceWindow
+from annav_gym.envs.reference import WINDOW_ROWS, ReferenceTable, ReferenceWindow
 from annav_gym.trajectories import FigureEight, Line, RandomSmooth, as_array
 
 DT = 0.02
@@ -86,9 +86,9 @@ def _long_rollout(steps):
 
 
 def test_long_episode_observations_do_not_depend_on_the_window(monkeypatch):
-    steps = 3000  # the default window re-bases about every 1000 steps
+    steps = 3000  # the default window re-bases about every 80 steps
     env, obs, refs = _long_rollout(steps)
-    assert env.task.table.shape == (1, CHUNK_ROWS, 7)  # bounded: one chunk
+    assert env.task.table.shape == (1, WINDOW_ROWS, 7)  # bounded
     np.testing.assert_array_equal(refs, analytic(env.config.make_trajectory(), steps + 1)[:, :3])
     small = functools.partial(ReferenceWindow, chunk=7)  # re-bases every few steps
     monkeypatch.setattr(task_module, "ReferenceWindow", small)
