@@ -256,7 +256,8 @@ def _train(args: argparse.Namespace) -> int:
     from agents.rl.zoo import parse_overrides
     from benchmarks.train import TrainConfig, train
 
-    optional = {"residual_scale": args.residual_scale, "torch_threads": args.torch_threads}
+    optional = {"residual_scale": args.residual_scale, "torch_threads": args.torch_threads,
+                "threads": args.threads}  # fmt: skip
     given = {k: v for k, v in optional.items() if v is not None}
     config = TrainConfig(
         algo=args.algo,
@@ -356,7 +357,7 @@ def _robustness(args: argparse.Namespace) -> int:
 def _perf(args: argparse.Namespace) -> int:
     from benchmarks.perf import suite
 
-    return suite.main(args.suites)
+    return suite.main([*args.suites, "--threads", str(args.threads)])
 
 
 class _Help(argparse.HelpFormatter):
@@ -550,6 +551,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="torch threads while learning (default: TrainConfig's, 1)",
     )
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="threads of every other pool: torch inter-op, OpenMP/BLAS, numba (default: 1)",
+    )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_train)
 
@@ -621,8 +628,9 @@ def build_parser() -> argparse.ArgumentParser:
         "suites",
         nargs="*",
         default=["all"],
-        help="env, agent, agent-batched, neural, vector, ppo or all",
+        help="env, agent, agent-batched, neural, vector, training or all",
     )
+    p.add_argument("--threads", type=int, default=1, help="threads of every pool (in-process)")
     p.set_defaults(func=_perf)
     return parser
 

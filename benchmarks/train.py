@@ -31,6 +31,7 @@ from agents.rl.residual import DEFAULT_SCALE
 from agents.rl.zoo import load_hyperparams, parse_policy_kwargs, validate_hyperparams
 from benchmarks.episode import rollout
 from benchmarks.scenarios import get, select
+from benchmarks.threads import ThreadConfig, limit_threads
 
 VALIDATION = tuple((s.name, 1000 + k) for k, s in enumerate(select(suite="v2", split="tune")))
 """Validation episodes (scenario, seed): one per scenario of suite v2's ``tune`` split, with
@@ -58,7 +59,9 @@ class TrainConfig:
             after each validation). Float results depend on it, so the same seed and the
             same count give the same weights. 1 (what the shipped models used): as fast as
             2 on a quiet 2-core machine and several times faster beside another busy
-            process (issue #19 measured 35x on 20k PPO steps).
+            process (README, "Performance").
+        threads: Threads of every other pool while learning: torch inter-op, the
+            OpenMP/BLAS pools (threadpoolctl) and numba (see :mod:`benchmarks.threads`).
     """
 
     algo: str = "ppo"
@@ -73,6 +76,7 @@ class TrainConfig:
     progress: bool = True
     validation_steps: int = 1500
     torch_threads: int = 1
+    threads: int = 1
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -87,6 +91,13 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.eval_every must be >= 1, got {self.eval_every!r}")
         if self.torch_threads < 1:
             raise ValueError(f"TrainConfig.torch_threads must be >= 1, got {self.torch_threads!r}")
+        if self.threads < 1:
+            raise ValueError(f"TrainConfig.threads must be >= 1, got {self.threads!r}")
+
+    @property
+    def thread_config(self) -> ThreadConfig:
+        """The thread counts of every pool while learning."""
+        return ThreadConfig(self.torch_threads, self.threads, self.threads, self.threads)
 
     @property
     def stem(self) -> str:
@@ -125,13 +136,13 @@ def _make_env(config: TrainConfig, n_envs: int, normalize: bool) -> Any:
     return venv
 
 
-def train(config: TrainConfig) -> dict[str, Any]:
-    """Train, validate, keep the best model; return the summary (also written as JSON)."""
-    import stable_baselines3 as sb3
-    import torch
-    from stable_baselines3.common.callbacks import BaseCallback
+def build(config: TrainConfig) -> tuple[Any, Any, dict[str, Any]]:
+    """(model, training env, settings) exactly as :func:`train` learns with them.
 
-    from agents.rl.residual import ResidualAgent, policy_context
+    ``settings`` holds ``n_envs``, ``normalize``, ``steps`` (to learn), ``hyperparams``
+    (what the algorithm got) and ``zoo_policy_kwargs`` (the YAML's string).
+    """
+    import stable_baselines3 as sb3
 
     algo_cls: Any = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[config.algo]
     hp = validate_hyperparams(config.algo, {**load_hyperparams(config.algo),
@@ -142,14 +153,11 @@ def train(config: TrainConfig) -> dict[str, Any]:
     policy = hp.pop("policy", "MlpPolicy")
     zoo_policy_kwargs = hp.get("policy_kwargs")
     hp["policy_kwargs"] = parse_policy_kwargs(zoo_policy_kwargs)
-    out = Path(config.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    torch.set_num_threads(config.torch_threads)
     venv = _make_env(config, n_envs, normalize)
     try:
         import tensorboard  # noqa: F401
 
-        tb_dir: str | None = str(out / "tb")
+        tb_dir: str | None = str(Path(config.out_dir) / "tb")
     except ImportError:
         tb_dir = None
     try:
@@ -158,6 +166,32 @@ def train(config: TrainConfig) -> dict[str, Any]:
     except (TypeError, ValueError, AssertionError) as exc:  # SB3 checks with assert
         venv.close()
         raise ValueError(f"{config.algo} rejected the hyperparameters {hp}: {exc}") from exc
+    settings = {"n_envs": n_envs, "normalize": normalize, "steps": steps, "hyperparams": hp,
+                "zoo_policy_kwargs": zoo_policy_kwargs}  # fmt: skip
+    return model, venv, settings
+
+
+def train(config: TrainConfig) -> dict[str, Any]:
+    """Train, validate, keep the best model; return the summary (also written as JSON)."""
+    with limit_threads(config.thread_config) as threads:
+        summary = _train(config)
+    summary["threads"] = threads
+    out = Path(config.out_dir)
+    (out / f"{config.stem}.json").write_text(json.dumps(summary, indent=2, default=float))
+    return summary
+
+
+def _train(config: TrainConfig) -> dict[str, Any]:
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents.rl.residual import ResidualAgent, policy_context
+
+    out = Path(config.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    model, venv, settings = build(config)
+    n_envs, normalize, steps = settings["n_envs"], settings["normalize"], settings["steps"]
+    hp, zoo_policy_kwargs = settings["hyperparams"], settings["zoo_policy_kwargs"]
     model_path = out / f"{config.stem}.zip"
     norm_path = out / f"{config.stem}.norm.npz"
 
@@ -232,7 +266,6 @@ def train(config: TrainConfig) -> dict[str, Any]:
                                        policy_kwargs=None if zoo_policy_kwargs is None
                                        else str(zoo_policy_kwargs))}  # fmt: skip
     _plot_curve(out / f"{config.stem}_curve.png", curve)  # the CSV is written per validation
-    (out / f"{config.stem}.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary
 
 

@@ -170,7 +170,7 @@ class TrackingCore:
         self.task.set_trajectories(robots, [trajectory for trajectory, _, _ in episodes])
         for i, params in zip(robots, true, strict=True):
             self._set_true_robot(i, params)
-        poses = [self.task.start_pose(i, offset) for i, (_, offset, _) in zip(robots, episodes)]
+        poses = [self.task.start_pose(i, ep[1]) for i, ep in zip(robots, episodes, strict=True)]
         self.world.reset_many(robots, poses)
         for i, (_, _, perturbations), rng in zip(robots, episodes, rngs, strict=True):
             self.events.reset(i, perturbations, rng)

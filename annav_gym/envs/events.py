@@ -71,12 +71,13 @@ class PerturbationRuntime:
         self.noise = np.zeros((n, 5))
         self.noise_std = np.zeros((n, 5))
         self.delay = np.zeros(n, dtype=np.int64)
-        self.delay_line = np.zeros((n, MAX_DELAY_STEPS + 1, 2))
+        self.delay_line = np.zeros((n, 0, 2))  # (n, MAX_DELAY_STEPS + 1, 2) once delayed
         self.changes: list[list[tuple[float, RobotParams]]] = [[] for _ in range(n)]
         self.rngs: list[np.random.Generator] = [np.random.default_rng(0)] * n
         self.eventful: set[int] = set()
         self.noisy: set[int] = set()
         self.delayed = False
+        self._n_delayed = 0  # robots with a delay
         # pushes as arrays (robot, slot): [start, stop) [s] and world force [fx, fy, torque]
         self.push_window = np.full((n, 0, 2), math.inf)
         self.push_force = np.zeros((n, 0, 3))
@@ -95,7 +96,11 @@ class PerturbationRuntime:
     def pushes(self) -> list[list[tuple[float, float, np.ndarray]]]:
         """Each robot's pushes as ``(start s, stop s, [fx N, fy N, torque N m])``."""
         return [
-            [(float(a), float(b), f.copy()) for (a, b), f in zip(w, fs, strict=True) if a < math.inf]
+            [
+                (float(a), float(b), f.copy())
+                for (a, b), f in zip(w, fs, strict=True)
+                if a < math.inf
+            ]  # fmt: skip
             for w, fs in zip(self.push_window, self.push_force, strict=True)
         ]
 
@@ -129,8 +134,8 @@ class PerturbationRuntime:
             if direction is None:
                 direction = float(rng.uniform(-math.pi, math.pi))
             self.push_window[i, k] = (push.time_s, push.time_s + push.duration_s)
-            self.push_force[i, k] = (push.force_n * math.cos(direction),
-                                     push.force_n * math.sin(direction), push.torque_nm)  # fmt: skip
+            fx, fy = push.force_n * math.cos(direction), push.force_n * math.sin(direction)
+            self.push_force[i, k] = (fx, fy, push.torque_nm)
         if bool(pushes) != self._has_push[i]:
             self._has_push[i] = bool(pushes)
             self._push_rows = None
@@ -148,9 +153,15 @@ class PerturbationRuntime:
             (self.noisy.add if noise.active else self.noisy.discard)(i)
             self._is_noisy[i] = noise.active
             self._noisy_rows = None
-        self.delay[i] = perturbations.actuation_delay_steps
-        self.delayed = bool(self.delay.any())
-        self.delay_line[i] = 0.0
+        delay = perturbations.actuation_delay_steps
+        if delay != self.delay[i]:
+            self._n_delayed += int(delay > 0) - int(self.delay[i] > 0)
+            self.delay[i] = delay
+            self.delayed = self._n_delayed > 0
+        if self.delayed:
+            if not self.delay_line.shape[1]:
+                self.delay_line = np.zeros((self.n, MAX_DELAY_STEPS + 1, 2))
+            self.delay_line[i] = 0.0
 
     def apply_due(
         self,

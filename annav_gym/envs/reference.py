@@ -25,7 +25,7 @@ CHUNK_ROWS = 1024
 """Rows sampled at a time after the first chunk."""
 FIRST_CHUNK_ROWS = 256
 """Rows of a trajectory's first chunk (what a reset samples)."""
-WINDOW_ROWS = 128
+WINDOW_ROWS = 112
 """Rows of each robot's window (at least twice the preview span, see ReferenceWindow)."""
 
 
@@ -176,8 +176,10 @@ class ReferenceWindow:
             key = id(trajectory)
             if key not in heads:
                 shared = self._shared.get(key)
-                ref = shared[0] if shared else ReferenceTable(
-                    trajectory, self.dt, self.chunk, keep=2, first=self.first
+                ref = (
+                    shared[0]
+                    if shared
+                    else ReferenceTable(trajectory, self.dt, self.chunk, keep=2, first=self.first)
                 )
                 heads[key] = (ref, ref.rows(0, self.table.shape[1]))
         for i, trajectory in zip(robots, trajectories, strict=True):

@@ -28,6 +28,7 @@ from annav_gym.physics import core
 from annav_gym.physics.batch_io import BodyIO
 from annav_gym.physics.rows import derive_row
 
+
 def _body_setters() -> tuple[Any, ...]:
     """Setters of a body's angle, position, velocity, angular velocity, force and torque.
 
@@ -202,6 +203,8 @@ class DiffDriveWorld:
 
     def set_params(self, k: int, params: RobotParams) -> None:
         """Change robot ``k``'s physical parameters now (e.g. a payload jump)."""
+        if params is self.params[k]:
+            return  # (the same robot again, as every reset of a fixed-parameter env)
         self.params[k] = params
         body = self.bodies[k]
         body.mass = params.chassis.mass_kg
@@ -222,8 +225,8 @@ class DiffDriveWorld:
     def reset_many(
         self,
         robots: Sequence[int],
-        poses: Sequence[Sequence[float]] | np.ndarray,
-        velocities: Sequence[Sequence[float]] | np.ndarray | None = None,
+        poses: Sequence[Sequence[float] | np.ndarray] | np.ndarray,
+        velocities: Sequence[Sequence[float] | np.ndarray] | np.ndarray | None = None,
     ) -> None:
         """:meth:`reset` robots ``robots[j]`` to ``poses[j]`` (and ``velocities[j]``) at once."""
         set_angle, set_position, set_velocity, set_omega, set_force, set_torque = _SETTERS

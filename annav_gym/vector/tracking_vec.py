@@ -34,7 +34,7 @@ from annav_gym.envs.core import TrackingCore, validate_actions
 from annav_gym.envs.episodes import EpisodeSource
 from annav_gym.envs.tracking import single_spaces
 
-NOISE_BLOCK = 32
+NOISE_BLOCK = 16
 """Observations of sensor noise each robot's generator draws at once (exactly the same
 numbers: see :meth:`~annav_gym.envs.events.PerturbationRuntime.draw_noise`)."""
 
@@ -175,7 +175,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         restart = (
             np.flatnonzero(self._autoreset)
             if self.autoreset_mode == AutoresetMode.NEXT_STEP
-            else ()
+            else np.zeros(0, dtype=np.int64)
         )
         if len(restart):
             self._reset_robots(restart.tolist(), [None] * len(restart), None)
@@ -198,7 +198,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             obs = self.core.observe(rows.tolist())
         else:
             self._autoreset = done
-        self._trace(bool(np.isin(self.render_robot, restart)))
+        if self.render_mode is not None:
+            self._trace(bool(np.isin(self.render_robot, restart)))
         return obs, reward, terminated, truncated, info
 
     def _trace(self, restarted: bool) -> None:
@@ -230,8 +231,12 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
 
 def _with_masks(info: dict[str, Any]) -> dict[str, Any]:
-    """Add Gymnasium's ``_key`` masks (which robots have ``key``: all of them, every step)."""
-    n = len(info["time_s"])
+    """Add Gymnasium's ``_key`` masks (which robots have ``key``: all of them, every step).
+
+    One read-only all-True array serves every key of the step.
+    """
+    everyone = np.ones(len(info["time_s"]), dtype=bool)
+    everyone.flags.writeable = False
     for key in [k for k in info if not k.startswith("_")]:
-        info[f"_{key}"] = np.ones(n, dtype=bool)
+        info[f"_{key}"] = everyone
     return info

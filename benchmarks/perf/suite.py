@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from benchmarks.perf.timing import Measurement, format_table, rate
+from benchmarks.threads import ThreadConfig, limit_threads
 
 
 def _env_stepper(env_id: str, seed: int, n_actions: int = 4096) -> Callable[[], None]:
@@ -122,10 +123,10 @@ def _agent_batched() -> list[Measurement]:
     return measure_agent_batched()
 
 
-def _ppo() -> list[Measurement]:
-    from benchmarks.perf.vector import measure_ppo
+def _training() -> list[Measurement]:
+    from benchmarks.perf.training import measure_training
 
-    return measure_ppo()
+    return measure_training()
 
 
 SUITES: dict[str, Callable[[], list[Measurement]]] = {
@@ -134,7 +135,7 @@ SUITES: dict[str, Callable[[], list[Measurement]]] = {
     "neural": measure_neural_backends,
     "vector": _vector,
     "agent-batched": _agent_batched,
-    "ppo": _ppo,
+    "training": _training,
 }
 """Named measurement groups of :func:`main`."""
 
@@ -148,14 +149,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=["all"],
         help=f"which measurements: {', '.join(SUITES)} or all (default)",
     )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="threads of every pool in this process (training rows set their own)",
+    )
     args = parser.parse_args(argv)
     names = list(SUITES) if "all" in args.suites else args.suites
     unknown = [n for n in names if n not in SUITES]
     if unknown:
         parser.error(f"unknown suite(s) {unknown}; valid: {sorted(SUITES)} or all")
     rows: list[Measurement] = []
-    for name in names:
-        rows.extend(SUITES[name]())
+    with limit_threads(ThreadConfig.every(args.threads)) as threads:
+        print(f"thread pools: {threads}", flush=True)
+        for name in names:
+            rows.extend(SUITES[name]())
     np.set_printoptions(precision=3)
     print(format_table(rows))
     return 0

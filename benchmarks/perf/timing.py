@@ -58,8 +58,9 @@ def rate(
 
 def format_table(rows: Sequence[Measurement]) -> str:
     """Plain-text table of measurements."""
-    lines = [f"{'measurement':42s} {'steps/s':>12s} {'min..max':>21s}  note"]
+    width = max([42, *(len(r.name) for r in rows)])
+    lines = [f"{'measurement':{width}s} {'steps/s':>12s} {'min..max':>21s}  note"]
     for r in rows:
         spread = f"{r.spread[0]:,.0f}..{r.spread[1]:,.0f}"
-        lines.append(f"{r.name:42s} {r.steps_per_s:12,.0f} {spread:>21s}  {r.note}")
+        lines.append(f"{r.name:{width}s} {r.steps_per_s:12,.0f} {spread:>21s}  {r.note}")
     return "\n".join(lines)

@@ -8,12 +8,16 @@ For each N the same run measures:
   bulk force write, ``space.step``), through pymunk's public batch API;
 * ``SyncVectorEnv`` of N single envs (Gymnasium's default way to vectorise).
 
-Plus the paper agent batched over N robots and SB3 PPO training through the SB3 adapter.
+Each N twice: fixed references (``annav/Tracking-v0``, one trajectory shared by all
+robots) and random ones (``annav/TrackingRandom-v0``: a new reference, start and
+perturbations at every reset), both driven by random volts so that robots are lost and
+reset steadily. Plus the state memory per robot, and the paper agent batched over N
+robots, alone and driving the vector env. Training throughput is in
+:mod:`benchmarks.perf.training`.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -60,56 +64,127 @@ def _raw_floor(n: int, substeps: int, dt: float) -> Callable[[], None]:
     return step
 
 
+def _random_volts(n: int, v_max: float, seed: int = 0, pool: int = 16) -> Callable[[], np.ndarray]:
+    """A cycle of ``pool`` pre-drawn (n, 2) batches of uniform random volts in +/- v_max."""
+    rng = np.random.default_rng(seed)
+    batches = [rng.uniform(-v_max, v_max, (n, 2)) for _ in range(pool)]
+    state = {"k": 0}
+
+    def next_batch() -> np.ndarray:
+        state["k"] = (state["k"] + 1) % pool
+        return batches[state["k"]]
+
+    return next_batch
+
+
+def _driven(env: Any, volts: Callable[[], np.ndarray]) -> Callable[[], None]:
+    def step() -> None:
+        env.step(volts())
+
+    return step
+
+
+def _warmed(n: int, randomize: bool, warmup: int = 150) -> tuple[Any, Callable[[], np.ndarray]]:
+    """A reset vector env stepped ``warmup`` steps with random volts (robots lost steadily)."""
+    from annav_gym.vector import TrackingVectorEnv
+
+    env = TrackingVectorEnv(num_envs=n, randomize=randomize)
+    env.reset(seed=0)
+    volts = _random_volts(n, env.v_max)
+    for _ in range(warmup):
+        env.step(volts())
+    return env, volts
+
+
+def memory_per_robot(randomize: bool, sizes: tuple[int, int] = (256, 2048)) -> float:
+    """Bytes of Python-side state each extra robot adds (numpy arrays and objects).
+
+    Traced with :mod:`tracemalloc` after a reset and 150 steps of random volts, as the
+    difference between two sizes divided by the difference in robots (pymunk's own C
+    bodies, about a hundred bytes each, are not traced).
+    """
+    import gc
+    import tracemalloc
+
+    _warmed(8, randomize)  # (imports and caches outside the traced difference)
+    traced = []
+    for n in sizes:
+        gc.collect()
+        tracemalloc.start()
+        env, _ = _warmed(n, randomize)
+        gc.collect()
+        traced.append(tracemalloc.get_traced_memory()[0])
+        tracemalloc.stop()
+        env.close()
+        del env
+    return (traced[1] - traced[0]) / (sizes[1] - sizes[0])
+
+
 def measure_vector(
-    sizes: Sequence[int] = (1, 16, 256, 1024),
+    sizes: Sequence[int] = (16, 256, 1024, 4096, 16384),
     target_s: float = 0.5,
     repeats: int = 3,
     sync_max: int = 1024,
 ) -> list[Measurement]:
-    """Robot-steps/s of the vector env, the physics floor and SyncVectorEnv for each N."""
+    """Robot-steps/s of the vector env with fixed and random references for each N.
+
+    Random volts in +/- V_max (robots are lost and reset about every 100 steps), against
+    the physics floor and SyncVectorEnv (N <= ``sync_max``) measured in the same run; then
+    the flatness over N and the state memory per robot.
+    """
     import gymnasium as gym
 
     import annav_gym  # noqa: F401
-    from annav_gym.vector import TrackingVectorEnv
 
     rows: list[Measurement] = []
+    best = {"fixed": 0.0, "random": 0.0}
+    rates: dict[tuple[str, int], float] = {}
     for n in sizes:
-        venv = TrackingVectorEnv(num_envs=n)
-        venv.reset(seed=0)
-        actions = np.random.default_rng(0).uniform(0.0, 8.0, (n, 2))
-        ours, ours_spread = rate(_stepper(venv, actions), n, target_s, repeats)
+        fixed_env, fixed_volts = _warmed(n, randomize=False)
+        ours, ours_spread = rate(_driven(fixed_env, fixed_volts), n, target_s, repeats)
+        random_env, random_volts = _warmed(n, randomize=True)
+        rnd, rnd_spread = rate(_driven(random_env, random_volts), n, target_s, repeats)
         floor, floor_spread = rate(
-            _raw_floor(n, venv.core.n_substeps, venv.core.world.physics_dt), n, target_s, repeats
+            _raw_floor(n, fixed_env.core.n_substeps, fixed_env.core.world.physics_dt),
+            n,
+            target_s,
+            repeats,
         )
-        rows.append(
-            Measurement(
-                f"TrackingVectorEnv N={n} (robot-steps)",
-                ours,
-                ours_spread,
-                f"{ours / floor:.2f}x the physics floor",
-            )
-        )
+        rates[("fixed", n)], rates[("random", n)] = ours, rnd
+        best["fixed"], best["random"] = max(best["fixed"], ours), max(best["random"], rnd)
+        rows.append(Measurement(f"TrackingVectorEnv fixed ref N={n}", ours, ours_spread,
+                                f"robot-steps/s; {ours / floor:.2f}x the physics floor"))  # fmt: skip
+        rows.append(Measurement(f"TrackingVectorEnv random ref N={n}", rnd, rnd_spread,
+                                f"{rnd / ours:.2f}x fixed"))  # fmt: skip
         rows.append(Measurement(f"raw pymunk.batch floor N={n}", floor, floor_spread, "peer"))
         if n <= sync_max:
             sync = gym.make_vec("annav/Tracking-v0", num_envs=n, vectorization_mode="sync")
             sync.reset(seed=0)
-            sync_rate, sync_spread = rate(_stepper(sync, actions), n, target_s, repeats)
-            rows.append(
-                Measurement(
-                    f"SyncVectorEnv N={n}",
-                    sync_rate,
-                    sync_spread,
-                    f"vector env is {ours / sync_rate:.1f}x faster",
-                )
-            )
+            sync_rate, sync_spread = rate(_driven(sync, fixed_volts), n, target_s, repeats)
+            rows.append(Measurement(f"SyncVectorEnv N={n}", sync_rate, sync_spread,
+                                    f"vector env (fixed) is {ours / sync_rate:.1f}x faster"))  # fmt: skip
             sync.close()
+        fixed_env.close()
+        random_env.close()
+    for kind in ("fixed", "random"):
+        low = min(rates[(kind, n)] for n in sizes)
+        rows.append(Measurement(f"{kind} ref: slowest N / fastest N", low, (low, best[kind]),
+                                f"{low / best[kind]:.2f} (flat = 1)"))  # fmt: skip
+        per_robot = memory_per_robot(randomize=kind == "random")
+        rows.append(Measurement(f"{kind} ref: state bytes per robot", per_robot,
+                                (per_robot, per_robot), "tracemalloc, not a rate"))  # fmt: skip
     return rows
 
 
 def measure_agent_batched(
-    sizes: Sequence[int] = (1, 1024), target_s: float = 0.5, repeats: int = 3
+    sizes: Sequence[int] = (16, 1024, 4096), target_s: float = 0.5, repeats: int = 3
 ) -> list[Measurement]:
-    """Robot-steps/s of the paper agent (online learning included) batched over N robots."""
+    """Robot-steps/s of the paper agent batched over N robots, alone and driving the env.
+
+    The agent alone (online learning included) on one batch of observations, and the
+    closed loop ``agent.predict`` + ``env.step`` on ``annav/TrackingRandom-v0``'s vector
+    env (random references and perturbations, robots rarely lost).
+    """
     from agents.base import AgentContext
     from agents.paper import KanayamaPIDNeuralAgent
     from annav_gym.vector import TrackingVectorEnv
@@ -123,41 +198,17 @@ def measure_agent_batched(
         def act(agent: Any = agent, obs: np.ndarray = obs) -> None:
             agent.predict(obs)
 
-        steps_per_s, spread = rate(act, n, target_s, repeats)
-        rows.append(
-            Measurement(
-                f"KanayamaPIDNeuralAgent batched N={n}", steps_per_s, spread, "robot-steps/s"
-            )
-        )
+        alone, spread = rate(act, n, target_s, repeats)
+        rows.append(Measurement(f"KanayamaPIDNeuralAgent batched N={n}", alone, spread,
+                                "robot-steps/s, agent alone"))  # fmt: skip
+        state = {"obs": obs}
+
+        def loop(agent: Any = agent, venv: Any = venv, state: dict = state) -> None:
+            action, _ = agent.predict(state["obs"])
+            state["obs"] = venv.step(action)[0]
+
+        closed, spread = rate(loop, n, target_s, repeats)
+        rows.append(Measurement(f"paper agent + TrackingRandom vector env N={n}", closed,
+                                spread, "robot-steps/s, closed loop"))  # fmt: skip
+        venv.close()
     return rows
-
-
-def measure_ppo(n_envs: int = 16, steps: int = 32768) -> list[Measurement]:
-    """SB3 PPO training throughput (env steps/s, updates included) through the adapter."""
-    from stable_baselines3 import PPO
-
-    from annav_gym.vector.sb3 import SB3TrackingVecEnv
-
-    venv = SB3TrackingVecEnv(num_envs=n_envs, randomize=True)
-    venv.seed(0)
-    model = PPO(
-        "MlpPolicy",
-        venv,
-        n_steps=1024,
-        batch_size=1024,
-        n_epochs=4,
-        seed=0,
-        device="cpu",
-        verbose=0,
-    )
-    t0 = time.perf_counter()
-    model.learn(steps)
-    speed = steps / (time.perf_counter() - t0)
-    return [
-        Measurement(
-            f"SB3 PPO learn via SB3TrackingVecEnv, {n_envs} robots",
-            speed,
-            (speed, speed),
-            "env steps/s incl. gradient updates",
-        )
-    ]
