@@ -90,7 +90,7 @@ def limit_threads(config: ThreadConfig = SINGLE) -> Iterator[dict[str, Any]]:
     except RuntimeError:
         pass
     torch.set_num_threads(config.torch_intra)
-    numba.set_num_threads(min(config.numba, numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(min(config.numba, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
     try:
         with threadpool_limits(limits=config.native):
             yield applied()

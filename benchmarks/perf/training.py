@@ -22,6 +22,7 @@ import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import asdict
+from pathlib import Path
 
 from benchmarks.perf.timing import Measurement
 from benchmarks.threads import LIBRARY_DEFAULTS, SINGLE, ThreadConfig
@@ -41,7 +42,7 @@ def _learn(algo: str, threads: ThreadConfig, rollouts: int) -> dict[str, float]:
     from benchmarks.train import TrainConfig, build
 
     with tempfile.TemporaryDirectory() as tmp, limit_threads(threads) as applied:
-        config = TrainConfig(algo=algo, seed=0, progress=False, out_dir=tmp)
+        config = TrainConfig(algo=algo, seed=0, progress=False, out_dir=Path(tmp))
         model, venv, settings = build(config)
         per_rollout = settings["n_envs"] * int(settings["hyperparams"].get("n_steps", 1))
         model.learn(per_rollout)

@@ -152,8 +152,8 @@ def measure_vector(
         )
         rates[("fixed", n)], rates[("random", n)] = ours, rnd
         best["fixed"], best["random"] = max(best["fixed"], ours), max(best["random"], rnd)
-        rows.append(Measurement(f"TrackingVectorEnv fixed ref N={n}", ours, ours_spread,
-                                f"robot-steps/s; {ours / floor:.2f}x the physics floor"))  # fmt: skip
+        note = f"robot-steps/s; {ours / floor:.2f}x the physics floor"
+        rows.append(Measurement(f"TrackingVectorEnv fixed ref N={n}", ours, ours_spread, note))
         rows.append(Measurement(f"TrackingVectorEnv random ref N={n}", rnd, rnd_spread,
                                 f"{rnd / ours:.2f}x fixed"))  # fmt: skip
         rows.append(Measurement(f"raw pymunk.batch floor N={n}", floor, floor_spread, "peer"))
@@ -161,8 +161,8 @@ def measure_vector(
             sync = gym.make_vec("annav/Tracking-v0", num_envs=n, vectorization_mode="sync")
             sync.reset(seed=0)
             sync_rate, sync_spread = rate(_driven(sync, fixed_volts), n, target_s, repeats)
-            rows.append(Measurement(f"SyncVectorEnv N={n}", sync_rate, sync_spread,
-                                    f"vector env (fixed) is {ours / sync_rate:.1f}x faster"))  # fmt: skip
+            note = f"vector env (fixed) is {ours / sync_rate:.1f}x faster"
+            rows.append(Measurement(f"SyncVectorEnv N={n}", sync_rate, sync_spread, note))
             sync.close()
         fixed_env.close()
         random_env.close()
