@@ -119,6 +119,12 @@ class ReferenceWindow:
     ``step[i] - base[i] .. step[i] - base[i] + span`` (current step and preview). When a
     robot would read past the window, its window is re-based at its current step.
 
+    When every robot follows one trajectory (a fixed-reference vector env), the robots
+    need no windows of their own: :attr:`table` is then one ``(L, 7)`` array of that
+    trajectory's rows ``0 .. L - 1`` seen by every robot (``base = 0``; a read-only
+    broadcast view), extended as the robots advance, so that the memory per robot does
+    not grow with N. Any other trajectory brings back the per-robot windows.
+
     Args:
         step: (N,) int64 control steps since each robot's reset; the caller owns it and
             updates it in place (then calls :meth:`advance`).
@@ -142,15 +148,37 @@ class ReferenceWindow:
         rows: int | None = None,
     ) -> None:
         n = step.shape[0]
-        self.step, self.dt, self.span, self.chunk = step, dt, span, chunk
+        self.n, self.step, self.dt, self.span, self.chunk = n, step, dt, span, chunk
         self.first = min(chunk, FIRST_CHUNK_ROWS)
         self.references: list[ReferenceTable | None] = [None] * n
         self._shared: dict[int, tuple[ReferenceTable, int]] = {}  # id(trajectory) -> (table, users)
-        width = max(min(chunk, WINDOW_ROWS) if rows is None else rows, 2 * (span + 1))
-        self.table = np.zeros((n, width, N_COLUMNS))
+        self._unset = n  # robots that never had a trajectory
+        self.width = max(min(chunk, WINDOW_ROWS) if rows is None else rows, 2 * (span + 1))
+        self._own: np.ndarray | None = np.zeros((n, self.width, N_COLUMNS))
+        self._common: np.ndarray | None = None  # (L, 7) when every robot follows one table
+        self._view: np.ndarray | None = None
         self.base = np.zeros(n) if base is None else base  # whole steps, exact in float64
         self.base[:] = 0.0
         self.max_row = 0  # >= max(step - base), tracked without a reduction per step
+
+    @property
+    def table(self) -> np.ndarray:
+        """(N, W, 7) rows the kernel reads (a read-only broadcast when all share one table)."""
+        if self._own is not None:
+            return self._own
+        if self._view is None:
+            assert self._common is not None
+            self._view = np.broadcast_to(self._common, (self.n, *self._common.shape))
+        return self._view
+
+    def __getstate__(self) -> dict:
+        """State without the cached broadcast view (rebuilt on demand)."""
+        return {**self.__dict__, "_view": None}
+
+    @property
+    def shared(self) -> bool:
+        """Whether every robot reads one common table (see the class doc)."""
+        return self._own is None
 
     @property
     def row(self) -> np.ndarray:
@@ -181,20 +209,51 @@ class ReferenceWindow:
                     if shared
                     else ReferenceTable(trajectory, self.dt, self.chunk, keep=2, first=self.first)
                 )
-                heads[key] = (ref, ref.rows(0, self.table.shape[1]))
+                heads[key] = (ref, ref.rows(0, self.width))
+        if self._own is None and any(
+            heads[id(t)][0] is not self._common_ref() for t in trajectories
+        ):
+            self._materialize()
         for i, trajectory in zip(robots, trajectories, strict=True):
             ref, head = heads[id(trajectory)]
             self._release(i)
             table, users = self._shared.get(id(trajectory), (ref, 0))
             self._shared[id(trajectory)] = (table, users + 1)
             self.references[i] = ref
-            self.table[i] = head
+            if self._own is not None:
+                self._own[i] = head
             self.base[i] = self.step[i] = 0  # max_row stays an upper bound: good enough
+        if self._own is not None and self._unset == 0 and len(self._shared) == 1:
+            self._share()
+
+    def _common_ref(self) -> ReferenceTable | None:
+        """The table every robot follows (in shared mode)."""
+        return next(iter(self._shared.values()))[0] if len(self._shared) == 1 else None
+
+    def _share(self) -> None:
+        """Switch to one common table, if it is smaller than the robots' windows together."""
+        ref = self._common_ref()
+        assert ref is not None
+        length = int(self.step.max()) + self.width
+        if 2 * length >= self.n * self.width:
+            return
+        self._common = ref.rows(0, length)
+        self._own, self._view = None, None
+        self.base[:] = 0.0
+        self.max_row = int(self.step.max())
+
+    def _materialize(self) -> None:
+        """Leave shared mode: every robot gets its own window again, re-based now."""
+        self._own = np.zeros((self.n, self.width, N_COLUMNS))
+        self._common, self._view = None, None
+        self.base[:] = -float(self.width)  # every window is due: re-based below
+        self.rebase()
 
     def _release(self, i: int) -> None:
         """Robot ``i`` stops following its trajectory (its table goes with the last user)."""
         ref = self.references[i]
         if ref is None:
+            self._unset -= 1
             return
         key = id(ref.trajectory)
         table, users = self._shared[key]
@@ -216,9 +275,26 @@ class ReferenceWindow:
     def rebase(self) -> None:
         """Re-base, at its current step, every window that ends within ``span`` rows.
 
-        Robots on one table are served by one read of the rows they need.
+        Robots on one table are served by one read of the rows they need. In shared mode
+        the common table grows instead (or, grown beyond the robots' windows, is left).
         """
-        width = self.table.shape[1]
+        if self._common is not None:
+            self.max_row = int(self.step.max())
+            length = self._common.shape[0]
+            if self.max_row + self.span < length:
+                return
+            grown = max(length + self.chunk, self.max_row + self.width)
+            if 2 * grown >= self.n * self.width:
+                self._materialize()
+                return
+            ref = self._common_ref()
+            assert ref is not None
+            self._common = np.concatenate((self._common, ref.rows(length, grown)))
+            self._view = None
+            return
+        own = self._own
+        assert own is not None
+        width = self.width
         row = self.row
         due = np.flatnonzero(row + self.span >= width)
         if len(due):
@@ -232,7 +308,7 @@ class ReferenceWindow:
                 ref = self.references[members[0]]
                 assert ref is not None
                 if len(members) == 1:
-                    ref.fill(self.table[members[0]], int(self.step[members[0]]))
+                    ref.fill(own[members[0]], int(self.step[members[0]]))
                     continue
                 rows = np.array(members)
                 steps = self.step[rows]
@@ -240,7 +316,7 @@ class ReferenceWindow:
                 # hold every chunk the group reads (no re-sampling from one step to the next)
                 ref.keep = max(ref.keep, ref._locate(high - 1)[0] - ref._locate(low)[0] + 1)
                 span = ref.rows(low, high)
-                self.table[rows] = span[(steps - low)[:, None] + np.arange(width)]
+                own[rows] = span[(steps - low)[:, None] + np.arange(width)]
             row = self.row
         self.max_row = int(row.max())
 
@@ -250,5 +326,7 @@ class ReferenceWindow:
 
     @property
     def nbytes(self) -> int:
-        """Bytes held: the window table and every sampled chunk (shared ones once)."""
-        return self.table.nbytes + sum(ref.nbytes for ref, _ in self._shared.values())
+        """Bytes held: the windows (or the common table) and every sampled chunk."""
+        own, common = self._own, self._common
+        held = own.nbytes if own is not None else (0 if common is None else common.nbytes)
+        return held + sum(ref.nbytes for ref, _ in self._shared.values())

@@ -111,7 +111,8 @@ def memory_per_robot(randomize: bool, sizes: tuple[int, int] = (256, 2048)) -> f
     for n in sizes:
         gc.collect()
         tracemalloc.start()
-        env, _ = _warmed(n, randomize)
+        env, volts = _warmed(n, randomize)
+        del volts  # (the measurement's actions, not the env's state)
         gc.collect()
         traced.append(tracemalloc.get_traced_memory()[0])
         tracemalloc.stop()

@@ -190,3 +190,29 @@ def test_vector_env_reset_many_robots_at_once_matches_robot_by_robot():
     for i in np.flatnonzero(mask):  # the same robots, one reset call each
         ob, _ = b.reset(options={"reset_mask": np.arange(6) == i})
     np.testing.assert_array_equal(oa[mask], ob[mask])
+
+
+def _rollout_fixed(n, steps, switch_at):
+    env = TrackingVectorEnv(n, max_episode_steps=300)
+    obs, _ = env.reset(seed=2)
+    out, modes = [obs], []
+    volts = np.random.default_rng(4).uniform(-12, 12, (steps, n, 2))
+    for k in range(steps):
+        if k == switch_at:  # one robot on another trajectory: windows per robot again
+            obs, _ = env.reset(options={"reset_mask": np.arange(n) == 3, "trajectory": "circle"})
+            out.append(obs)
+        if k == 2 * switch_at:  # everyone back on the shared one
+            out.append(env.reset(seed=7)[0])
+        out.append(env.step(volts[k])[0])
+        modes.append(env.core.task.window.shared)
+    return np.array(out), modes, env.core.task.window
+
+
+def test_one_table_for_all_robots_reads_the_rows_of_per_robot_windows(monkeypatch):
+    shared_obs, modes, window = _rollout_fixed(64, 700, 250)
+    assert modes[0] and not modes[300] and modes[-1]  # shared, per robot, shared again
+    assert window.nbytes < 64 * window.width * 7 * 8  # smaller than the windows it replaces
+    monkeypatch.setattr(ReferenceWindow, "_share", lambda self: None)
+    own_obs, modes, _ = _rollout_fixed(64, 700, 250)
+    assert not any(modes)
+    np.testing.assert_array_equal(shared_obs, own_obs)
