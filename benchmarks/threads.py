@@ -30,7 +30,9 @@ class ThreadConfig:
     Attributes:
         torch_intra: Torch intra-op threads (``torch.set_num_threads``).
         torch_inter: Torch inter-op threads (``torch.set_num_interop_threads``).
-        native: OpenMP and BLAS threads of the loaded native libraries (threadpoolctl).
+        native: BLAS threads (numpy's and scipy's OpenBLAS) and the OpenMP pools of the
+            loaded native libraries (threadpoolctl); torch's own OpenMP pool follows
+            ``torch_intra``.
         numba: Numba's pool (``numba.set_num_threads``).
     """
 
@@ -89,10 +91,12 @@ def limit_threads(config: ThreadConfig = SINGLE) -> Iterator[dict[str, Any]]:
             torch.set_num_interop_threads(config.torch_inter)
     except RuntimeError:
         pass
-    torch.set_num_threads(config.torch_intra)
     numba.set_num_threads(min(config.numba, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
     try:
         with threadpool_limits(limits=config.native):
+            # last: torch's intra-op pool is its OpenMP pool (libgomp), which the line
+            # above has just limited too; torch's own count wins for torch
+            torch.set_num_threads(config.torch_intra)
             yield applied()
     finally:
         torch.set_num_threads(intra)

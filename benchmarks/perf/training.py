@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -65,25 +66,34 @@ def measure_training(
     rollouts: int = 2,
     competing: Sequence[bool] = (False, True),
     algo: str = "ppo",
+    repeats: int = 1,
 ) -> list[Measurement]:
-    """Env steps/s of training per thread configuration, quiet and beside a busy process."""
+    """Env steps/s of training per thread configuration, quiet and beside a busy process.
+
+    With ``repeats > 1`` the configurations run in rotated orders (so a change of the
+    machine's load hits them alike) and each row is the median.
+    """
     configs = CONFIGS if configs is None else configs
+    names = list(configs)
     rows = []
     for busy in competing:
         hog = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if busy else None
+        runs: dict[str, list[float]] = {name: [] for name in names}
         try:
-            rates = {name: _run_child(algo, cfg, rollouts)["steps_per_s"]
-                     for name, cfg in configs.items()}  # fmt: skip
+            for r in range(repeats):
+                for name in names[r % len(names) :] + names[: r % len(names)]:
+                    runs[name].append(_run_child(algo, configs[name], rollouts)["steps_per_s"])
         finally:
             if hog is not None:
                 hog.kill()
                 hog.wait()
+        rates = {name: statistics.median(values) for name, values in runs.items()}
         best = max(rates.values())
         where = "beside 1 busy process" if busy else "quiet"
-        for name, steps_per_s in rates.items():
-            rows.append(Measurement(f"{algo} train, {name}, {where}", steps_per_s,
-                                    (steps_per_s, steps_per_s),
-                                    f"{steps_per_s / best:.2f}x the best here"))  # fmt: skip
+        for name in names:
+            rows.append(Measurement(f"{algo} train, {name}, {where}", rates[name],
+                                    (min(runs[name]), max(runs[name])),
+                                    f"{rates[name] / best:.2f}x the best here"))  # fmt: skip
     return rows
 
 
@@ -93,6 +103,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--child", help="(internal) measure one configuration, print JSON")
     parser.add_argument("--algo", default="ppo")
     parser.add_argument("--rollouts", type=int, default=2, help="timed rollouts per row")
+    parser.add_argument("--repeats", type=int, default=1, help="runs per row (median)")
     args = parser.parse_args(argv)
     if args.child:
         threads = ThreadConfig(**json.loads(args.child))
@@ -100,7 +111,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     from benchmarks.perf.timing import format_table
 
-    print(format_table(measure_training(rollouts=args.rollouts, algo=args.algo)))
+    rows = measure_training(rollouts=args.rollouts, algo=args.algo, repeats=args.repeats)
+    print(format_table(rows))
     return 0
 
 

@@ -31,3 +31,13 @@ def test_thread_counts_are_validated():
         TrainConfig(threads=0)
     assert TrainConfig().thread_config == SINGLE
     assert TrainConfig(torch_threads=2, threads=3).thread_config == ThreadConfig(2, 3, 3, 3)
+
+
+@pytest.mark.slow
+def test_training_rows_run_the_shipped_hyperparameters_with_the_threads_asked():
+    from benchmarks.perf.training import _run_child
+
+    got = _run_child("ppo", ThreadConfig(torch_intra=2), rollouts=1)
+    assert got["steps_per_s"] > 0
+    assert got["applied"]["torch_intra"] == 2 and got["applied"]["numba"] == 1
+    assert got["applied"]["native"]["openblas"] == 1
