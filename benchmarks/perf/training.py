@@ -32,7 +32,7 @@ CONFIGS: dict[str, ThreadConfig] = {
     "1 thread per pool (default)": SINGLE,
     "library defaults": LIBRARY_DEFAULTS,
     "torch 2, others 1": ThreadConfig(torch_intra=2),
-    "torch 1, OpenMP/BLAS 2": ThreadConfig(native=2),
+    "torch 1, BLAS/OpenMP 2": ThreadConfig(native=2),
 }
 """Thread configurations compared (name -> counts)."""
 
