@@ -76,15 +76,17 @@ def _out_dir(text: str | None, default: str, option: str = "--out") -> Path:
 
 def _list(args: argparse.Namespace) -> int:
     from benchmarks.registry import AGENTS, entry_point_agents
+    from benchmarks.scenario import TASKS
     from benchmarks.scenarios import all_scenarios
 
     print(f"Scenarios (suite {args.suite}):")
     for s in all_scenarios(args.suite):
         print(f"  {s.name:24s} [{', '.join(s.tags)}] {s.description}")
-    print("\nAgents:")
-    for spec in AGENTS.values():
-        flag = "" if spec.default else " (not run by default)"
-        print(f"  {spec.name:24s} {spec.description}{flag}")
+    for task in TASKS:
+        print(f"\nAgents ({task}):")
+        for spec in (s for s in AGENTS.values() if s.task == task):
+            flag = "" if spec.default else " (not run by default)"
+            print(f"  {spec.name:24s} {spec.description}{flag}")
     for name, path in entry_point_agents().items():
         print(f"  {name:24s} {path} (installed package; not run by default)")
     print("\n  or any 'package.module:attr': a factory (context, scenario) -> Agent,")

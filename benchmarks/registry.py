@@ -25,6 +25,7 @@ from typing import Any
 
 import agents
 from agents.base import Agent, AgentContext
+from benchmarks.scenario import TASKS
 from benchmarks.scenarios import Scenario
 
 MODELS = Path(agents.__file__).resolve().parent / "models"
@@ -56,6 +57,11 @@ class AgentSpec:
     traced: bool = False
     needs_torch: bool = False
     task: str = "tracking"
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise ValueError(f"AgentSpec {self.name!r}: task must be one of {TASKS}, "
+                             f"got {self.task!r}")  # fmt: skip
 
     def identity(self) -> dict[str, Any]:
         """What defines the agent for a record's cell hash: name, factory path, version."""

@@ -45,3 +45,10 @@ def test_scenario_overrides_reach_the_paper_agent_and_typos_are_refused():
     bad = scenarios.Scenario("x", "y", agent_overrides={"paper_gain": (1, 1, 1)})
     with pytest.raises(ValueError, match="paper_gain.*not settings of the paper agent"):
         registry.paper_config(bad)
+
+
+def test_agent_spec_rejects_an_unknown_task():
+    from benchmarks.registry import AgentSpec
+
+    with pytest.raises(ValueError, match="task must be one of"):
+        AgentSpec("typo", "an agent of a task that does not exist", lambda c, s: None, task="nav")
