@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
-from collections import deque
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.error import ResetNeeded
 
 from annav_gym.envs.config import TrackingConfig, resolve_config
-from annav_gym.envs.core import TrackingCore, validate_actions
+from annav_gym.envs.core import TrackingCore
 from annav_gym.envs.episodes import EpisodeSource
 from annav_gym.envs.layout import REWARD
+from annav_gym.envs.robot_env import RobotEnv
 
-TRAIL_POINTS = 3000
 """Trail positions kept for rendering (the last 60 s at 20 ms)."""
 
 
@@ -26,7 +23,7 @@ def single_spaces(core: TrackingCore) -> tuple[spaces.Box, spaces.Box]:
     return obs, spaces.Box(-core.v_max, core.v_max, (2,), np.float32)
 
 
-class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
+class TrackingEnv(RobotEnv):
     """Trajectory tracking with a voltage-driven differential-drive robot.
 
     ## Description
@@ -126,8 +123,6 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
       episodes of any length (the render trail is kept only when rendering).
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
-
     def __init__(
         self,
         config: TrackingConfig | None = None,
@@ -136,12 +131,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         **kwargs: Any,
     ) -> None:
         self.config = resolve_config(config, kwargs)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} "
-                f"or None, got {render_mode!r}"
-            )
-        self.render_mode = render_mode
+        self._init_robot_env(render_mode)
         self.episodes = EpisodeSource(self.config)
         self.nominal = self.episodes.nominal
         cfg = self.config
@@ -151,15 +141,6 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self.v_max = self.core.v_max
         self.observation_space, self.action_space = single_spaces(self.core)
         self.obs_index = dict(self.core.task.index)
-        self._renderer: Any = None
-        self._needs_reset = True  # until a reset succeeded
-        # the last positions, for rendering only (bounded: episodes may be unbounded)
-        self.trail: deque[tuple[float, float]] = deque(maxlen=TRAIL_POINTS)
-
-    @property
-    def step_count(self) -> int:
-        """Control steps since the reset."""
-        return int(self.core.step_count[0])
 
     @property
     def time_s(self) -> float:
@@ -176,75 +157,20 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         """The task (:class:`~annav_gym.envs.task.TrackingTask`)."""
         return self.core.task
 
-    # ----------------------------------------------------------------- API
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start an episode (see the class docstring, *Starting State*)."""
-        super().reset(seed=seed)
-        self._needs_reset = True  # stays so if anything below raises
+    # ----------------------------------------------------------------- episodes
+    def _start_episode(self, options: dict[str, Any] | None) -> dict[str, Any]:
         trajectory, offset, perturbations = self.episodes.draw(self.np_random, options)
         self.core.reset_robot(0, trajectory, offset, perturbations, self.np_random)
-        obs = self.core.observe()[0]
-        self.trail.clear()
-        info = self._info(0)
-        self._needs_reset = False
-        if self.render_mode == "human":
-            self.render()
-        return obs, info
+        return {}
 
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Apply ``[U_l, U_r]`` [V] for one control period.
+    def _outcome(self, info: dict[str, Any]) -> tuple[float, bool, bool]:
+        terminated = bool(info["lost"] or info["collided"])
+        return float(self.core.task.out[0, REWARD]), terminated, False
 
-        Raises:
-            ResetNeeded: Before the first successful ``reset`` (or after a failed one).
-            ValueError: A bad action (see *Action Space*).
-        """
-        if self._needs_reset:
-            raise ResetNeeded("call reset() before step() (the last reset failed or none ran)")
-        u, n_clipped, clipped = validate_actions(action, 1, self.v_max)
-        self.core.step(u, n_clipped, clipped)
-        obs = self.core.observe()[0]
-        info = self._info(n_clipped)
-        terminated = info["lost"] or info["collided"]
-        if self.render_mode == "human":
-            self.render()
-        return obs, float(self.core.task.out[0, REWARD]), terminated, False, info
-
-    def _info(self, clipped: int) -> dict[str, Any]:
-        info = self.core.info(0, clipped)
-        if self.render_mode is not None:
-            pose = info["pose"]
-            self.trail.append((pose[0], pose[1]))
-        return info
-
-    @property
-    def kin(self) -> np.ndarray:
-        """(1, 6) true axle kinematics of the last observation."""
-        return self.core.kin
-
-    def render(self) -> np.ndarray | None:
+    def _draw(self, render_mode: str) -> np.ndarray | None:
         """Draw the robot, reference path, trail and current reference point."""
-        if self.render_mode is None:
-            gym.logger.warn(
-                "render() called without render_mode; pass render_mode='rgb_array'"
-                " or 'human' to gymnasium.make"
-            )
-            return None
         if self._renderer is None:
             from annav_gym.envs.render import Renderer
 
-            self._renderer = Renderer(self.render_mode, self.metadata["render_fps"])
+            self._renderer = Renderer(render_mode, self.metadata["render_fps"])
         return self._renderer.draw(self)
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Everything but the pygame renderer (re-created on the next render)."""
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
-
-    def close(self) -> None:
-        """Close the window, if any."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None

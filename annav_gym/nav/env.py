@@ -2,22 +2,18 @@
 
 from __future__ import annotations
 
-from collections import deque
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.error import ResetNeeded
 
-from annav_gym.envs.core import validate_actions
+from annav_gym.envs.robot_env import RobotEnv
 from annav_gym.nav.config import NavigationConfig, resolve_config
 from annav_gym.nav.core import NavCore, draw_episode
 from annav_gym.nav.grid import robot_radius_m
 from annav_gym.nav.kernel import OUT
 from annav_gym.nav.maps import NavMap
 
-TRAIL_POINTS = 3000
 """Trail positions kept for rendering (the last 60 s at 20 ms)."""
 
 
@@ -37,7 +33,7 @@ def check_path(xy: Any) -> np.ndarray | None:
     return path
 
 
-class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
+class NavigationEnv(RobotEnv):
     """Drive to a goal among static and moving obstacles with a voltage-driven robot.
 
     ## Description
@@ -141,8 +137,6 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
     * v0: Initial version.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
-
     def __init__(
         self,
         config: NavigationConfig | None = None,
@@ -151,12 +145,7 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
         **kwargs: Any,
     ) -> None:
         self.config = resolve_config(config, kwargs)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} "
-                f"or None, got {render_mode!r}"
-            )
-        self.render_mode = render_mode
+        self._init_robot_env(render_mode)
         self.core = NavCore(1, self.config)
         self.nominal = self.core.nominal
         self.control_dt, self.physics_dt = self.core.control_dt, self.config.physics_dt
@@ -166,88 +155,31 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
         self.beam_angles = self.core.task.beam_angles.copy()
         self.robot_radius_m = robot_radius_m(self.nominal)
         self.path_overlay: np.ndarray | None = None
-        self._renderer: Any = None
-        self._needs_reset = True
-        self.trail: deque[tuple[float, float]] = deque(maxlen=TRAIL_POINTS)
 
     @property
     def nav_map(self) -> NavMap | None:
         """The current episode's map (``None`` before the first reset)."""
         return self.core.scene.maps[0]
 
-    @property
-    def step_count(self) -> int:
-        """Control steps since the reset."""
-        return int(self.core.step_count[0])
-
-    @property
-    def kin(self) -> np.ndarray:
-        """(1, 6) true axle kinematics of the last observation."""
-        return self.core.kin
-
     def set_path_overlay(self, xy: Any) -> None:
         """Draw the path ``xy`` ((K, 2) points [m]) in the rendered frames (``None``: none)."""
         self.path_overlay = check_path(xy)
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start an episode (see the class docstring, *Starting State*)."""
-        super().reset(seed=seed)
-        self._needs_reset = True  # stays so if anything below raises
+    def _start_episode(self, options: dict[str, Any] | None) -> dict[str, Any]:
         nav_map, perturbations = draw_episode(self.config, self.np_random, options)
         self.core.reset_robot(0, nav_map, perturbations, self.np_random)
-        obs = self.core.observe()[0]
-        self.trail.clear()
         self.path_overlay = None
-        info = self._info(0)
-        info["map"] = nav_map
-        self._needs_reset = False
-        if self.render_mode == "human":
-            self.render()
-        return obs, info
+        return {"map": nav_map}
 
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Apply ``[U_l, U_r]`` [V] for one control period.
-
-        Raises:
-            ResetNeeded: Before the first successful ``reset`` (or after a failed one).
-            ValueError: A bad action (see *Action Space*).
-        """
-        if self._needs_reset:
-            raise ResetNeeded("call reset() before step() (the last reset failed or none ran)")
-        u, n_clipped, clipped = validate_actions(action, 1, self.v_max)
-        self.core.step(u, n_clipped, clipped)
-        obs = self.core.observe()[0]
-        info = self._info(n_clipped)
-        terminated = info["goal_reached"] or info["collided"]
+    def _outcome(self, info: dict[str, Any]) -> tuple[float, bool, bool]:
+        terminated = bool(info["goal_reached"] or info["collided"])
         truncated = self.step_count >= self.config.episode_steps and not terminated
-        if self.render_mode == "human":
-            self.render()
-        return obs, float(self.core.task.out[0, OUT["reward"]]), terminated, truncated, info
+        return float(self.core.task.out[0, OUT["reward"]]), terminated, truncated
 
-    def _info(self, clipped: int) -> dict[str, Any]:
-        info = self.core.info(0, clipped)
-        if self.render_mode is not None:
-            self.trail.append((float(info["pose"][0]), float(info["pose"][1])))
-        return info
-
-    def render(self) -> np.ndarray | None:
+    def _draw(self, render_mode: str) -> np.ndarray | None:
         """Draw the arena, obstacles, goal, beams, trail, path overlay and robot."""
-        if self.render_mode is None:
-            gym.logger.warn(
-                "render() called without render_mode; pass render_mode='rgb_array'"
-                " or 'human' to gymnasium.make"
-            )
-            return None
         if self._renderer is None:
             from annav_gym.nav.render import NavRenderer
 
-            self._renderer = NavRenderer(self.render_mode, self.metadata["render_fps"])
+            self._renderer = NavRenderer(render_mode, self.metadata["render_fps"])
         return self._renderer.draw(self.core, 0, self.trail, self.path_overlay)
-
-    def close(self) -> None:
-        """Close the window, if any."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None

@@ -23,9 +23,10 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
+from annav_gym.envs.robot_env import TRAIL_POINTS
 from annav_gym.nav.config import NavigationConfig, resolve_config
 from annav_gym.nav.core import NavCore, draw_episode
-from annav_gym.nav.env import TRAIL_POINTS, check_path, single_spaces
+from annav_gym.nav.env import check_path, single_spaces
 from annav_gym.nav.grid import robot_radius_m
 from annav_gym.nav.maps import NavMap
 from annav_gym.vector.robots import RobotVectorEnv

@@ -27,6 +27,7 @@ from annav_gym import EPISODE_STEPS
 from annav_gym.envs.config import TrackingConfig, resolve_config
 from annav_gym.envs.core import TrackingCore
 from annav_gym.envs.episodes import EpisodeSource
+from annav_gym.envs.robot_env import TRAIL_POINTS
 from annav_gym.envs.tracking import single_spaces
 from annav_gym.vector.robots import RobotVectorEnv
 
@@ -62,7 +63,7 @@ class TrackingVectorEnv(RobotVectorEnv):
         render_robot: int = 0,
         **kwargs: Any,
     ) -> None:
-        self._init_robots(num_envs, autoreset_mode, render_mode, render_robot, trail_points=3000)
+        self._init_robots(num_envs, autoreset_mode, render_mode, render_robot, TRAIL_POINTS)
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1 or None, got {max_episode_steps!r}")
         self.max_episode_steps = max_episode_steps

@@ -18,7 +18,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import annav_gym  # noqa: F401
 from annav_gym.envs import RandomizationConfig, TaskConfig, TrackingConfig, TrackingEnv
-from annav_gym.envs.tracking import TRAIL_POINTS
+from annav_gym.envs.robot_env import TRAIL_POINTS
 from annav_gym.perturbations import (
     ParameterChange,
     ParameterOffsets,
