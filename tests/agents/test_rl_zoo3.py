@@ -13,7 +13,8 @@ HYPERPARAMS = Path(__file__).resolve().parents[2] / "agents" / "rl" / "hyperpara
 TINY = {"ppo": ["n_envs:2", "n_steps:64", "batch_size:64", "n_epochs:1"],
         "sac": ["n_envs:1", "learning_starts:32", "buffer_size:1000", "batch_size:32"],
         "td3": ["n_envs:1", "learning_starts:32", "buffer_size:1000", "batch_size:32"]}  # fmt: skip
-CASES = [("ppo", env_id) for env_id in sorted(annav_gym._IDS)] + [
+TRACKING_IDS = sorted(i for i in annav_gym._IDS if i.startswith("annav/Tracking"))  # ppo.yml's ids
+CASES = [("ppo", env_id) for env_id in TRACKING_IDS] + [
     ("sac", "annav/TrackingRandom-v0"), ("td3", "annav/TrackingRandom-v0")]  # fmt: skip
 
 
