@@ -11,8 +11,12 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from annav_gym import __version__
+
+if TYPE_CHECKING:
+    from benchmarks.scenario import Scenario
 
 DEFAULT_SUITE = "v2"
 QUICK_SCENARIOS = ("test-lissajous", "test-lane-change", "test-heavy-worn")
@@ -136,12 +140,9 @@ def backend_options(args: argparse.Namespace, out: Path) -> dict[str, object]:
     return {k: v for k, v in options.items() if v is not None}
 
 
-def _run(args: argparse.Namespace) -> int:
-    from benchmarks import report, scenarios
-    from benchmarks.registry import default_agents
-    from benchmarks.results import RunDir
-    from benchmarks.run import run_benchmark
-    from benchmarks.run.backends import make_backend
+def choose_scenarios(args: argparse.Namespace) -> list[Scenario]:
+    """The scenarios of ``annav-bench run``: files, names, tags, suite, split and ``--quick``."""
+    from benchmarks import scenarios
 
     names, tags = _names(args.scenarios, "--scenarios"), _names(args.tags, "--tags")
     from_files = []
@@ -150,12 +151,26 @@ def _run(args: argparse.Namespace) -> int:
 
         from_files += [scenarios.register(s, replace=True) for s in load_scenario_file(Path(path))]
     names = names or [s.name for s in from_files]
-    if args.quick and not (names or tags):
-        names = list(QUICK_SCENARIOS)
     split = args.split if args.split != "all" else None
     if args.split is None:  # the test split where the suite has one
         split = "test" if "test" in scenarios.splits(args.suite) else None
-    chosen = scenarios.select(names, tags, suite=args.suite, split=split)
+    if args.quick and not (names or tags):  # another suite: its first three scenarios
+        names = (
+            list(QUICK_SCENARIOS)
+            if args.suite == DEFAULT_SUITE
+            else [s.name for s in scenarios.select(suite=args.suite, split=split)[:3]]
+        )
+    return scenarios.select(names, tags, suite=args.suite, split=split)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from benchmarks import report
+    from benchmarks.registry import default_agents
+    from benchmarks.results import RunDir
+    from benchmarks.run import run_benchmark
+    from benchmarks.run.backends import make_backend
+
+    chosen = choose_scenarios(args)
     task = "navigation" if all(s.task == "navigation" for s in chosen) else "tracking"
     agents = _names(args.agents, "--agents") or default_agents(task)
     seeds = (
@@ -176,7 +191,7 @@ def _run(args: argparse.Namespace) -> int:
             seeds,
             out,
             workers=args.workers,
-            steps=QUICK_STEPS if args.quick else None,
+            steps=QUICK_STEPS if args.quick and task == "tracking" else None,  # nav: to the goal
             progress=not args.no_progress,
             vectorized=args.vectorized,
             argv=["annav-bench", *(args.argv or [])],
@@ -437,7 +452,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="add the scenarios of a TOML file (benchmarks.scenario_files); they run unless "
         "--scenarios names others",
     )
-    p.add_argument("--suite", default=DEFAULT_SUITE, help="scenario suite (v1, v2)")
+    p.add_argument("--suite", default=DEFAULT_SUITE, help="scenario suite (v1, v2, nav-v1)")
     p.add_argument(
         "--split",
         choices=["tune", "test", "all"],
@@ -464,7 +479,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--quick",
         action="store_true",
-        help=f"smoke run: {', '.join(QUICK_SCENARIOS)}, seed 0, {QUICK_STEPS} steps",
+        help=f"smoke run: {', '.join(QUICK_SCENARIOS)} (with another --suite: its first "
+        f"three scenarios), seed 0, {QUICK_STEPS} steps (navigation: whole episodes)",
     )
     p.add_argument(
         "--fresh",

@@ -89,3 +89,14 @@ def test_reproduce_paper_refuses_too_short_runs(tmp_path):
     for seconds in (5.0, float("inf")):
         with pytest.raises(ValueError, match="seconds must be finite and >= 10"):
             reproduce_paper(tmp_path, seconds=seconds)
+
+
+@pytest.mark.parametrize(
+    ("argv", "task"),
+    [(["run", "--quick"], "tracking"), (["run", "--quick", "--suite", "nav-v1"], "navigation")],
+)
+def test_quick_takes_scenarios_of_the_chosen_suite(argv, task):
+    chosen = cli.choose_scenarios(cli.build_parser().parse_args(argv))
+    assert len(chosen) == 3 and {s.task for s in chosen} == {task}
+    if task == "tracking":
+        assert [s.name for s in chosen] == list(cli.QUICK_SCENARIOS)
