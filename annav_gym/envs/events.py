@@ -25,6 +25,7 @@ MAX_DELAY_STEPS = 50
 """Longest actuation delay the delay line holds [control steps]."""
 
 _EPS_S = 1e-9  # an event at time t is due in the step starting at t (float round-off)
+_FEW_ROWS = 4  # up to this many pushed robots, pushes are summed in Python floats
 
 
 def validate_perturbations(
@@ -186,7 +187,18 @@ class PerturbationRuntime:
         if self._push_rows is None:
             self._push_rows = np.flatnonzero(self._has_push)
         rows = self._push_rows
-        if len(rows):
+        if 0 < len(rows) <= _FEW_ROWS:  # plain floats: the same sums, without array calls
+            for row in rows.tolist():
+                now_row = float(t[row])
+                acc = [0.0, 0.0, 0.0]
+                for (start, stop), force in zip(
+                    self.push_window[row].tolist(), self.push_force[row].tolist(), strict=True
+                ):
+                    on = start <= now_row < stop
+                    for c in range(3):
+                        acc[c] += force[c] if on else 0.0
+                push[row] = acc
+        elif len(rows):
             now = t[rows, None]
             window = self.push_window[rows]
             on = (window[:, :, 0] <= now) & (now < window[:, :, 1])

@@ -216,3 +216,35 @@ def test_one_table_for_all_robots_reads_the_rows_of_per_robot_windows(monkeypatc
     own_obs, modes, _ = _rollout_fixed(64, 700, 250)
     assert not any(modes)
     np.testing.assert_array_equal(shared_obs, own_obs)
+
+
+@pytest.mark.parametrize("few_rows", [0, 1000])
+def test_pushes_summed_in_floats_equal_the_array_sums_bitwise(monkeypatch, few_rows):
+    """A few pushed robots are summed in Python floats, many as arrays: the same bits."""
+    from annav_gym.envs import events
+
+    def pushes_of(rt_rows):
+        rt = PerturbationRuntime(rt_rows, TrackingConfig().nominal, DT)
+        rng = np.random.default_rng(3)
+        for i in range(rt_rows):
+            kicks = tuple(
+                Push(
+                    time_s=float(rng.uniform(0, 0.4)),
+                    duration_s=float(rng.uniform(0.01, 0.3)),
+                    force_n=float(rng.uniform(0, 40)),
+                    direction_rad=float(rng.uniform(-3, 3)),
+                    torque_nm=float(rng.uniform(-2, 2)),
+                )
+                for _ in range(i % 4)
+            )
+            rt.reset(i, Perturbations(pushes=kicks), rng)
+        push, seen = np.zeros((rt_rows, 3)), []
+        for k in range(40):
+            rt.apply_due(np.full(rt_rows, k), lambda i, p: None, push)
+            seen.append(push.copy())
+        return np.array(seen)
+
+    reference = pushes_of(6)  # 4 of 6 robots pushed: floats at the default threshold
+    monkeypatch.setattr(events, "_FEW_ROWS", few_rows)
+    np.testing.assert_array_equal(pushes_of(6), reference)
+    assert np.abs(reference).sum() > 0
