@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -208,22 +208,34 @@ def _check_randomization(cfg: RandomizationConfig, nominal: RobotParams) -> None
 CONFIG_FIELDS = tuple(f.name for f in dataclasses.fields(TrackingConfig))
 """Names of the :class:`TrackingConfig` fields (the envs' keyword arguments)."""
 
+C = TypeVar("C")
+
+
+def with_overrides(cls: type[C], config: C | None, overrides: Mapping[str, Any]) -> C:
+    """``config`` (default: ``cls()``) of the frozen dataclass ``cls``, ``overrides`` replaced.
+
+    Raises:
+        ValueError: ``config`` is not a ``cls``, an override is not a field name (the
+            message lists the fields), or a value is invalid.
+    """
+    name = cls.__name__
+    if config is not None and not isinstance(config, cls):
+        raise ValueError(f"config must be a {name} or None, got {config!r}")
+    fields = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+    unknown = sorted(set(overrides) - set(fields))
+    if unknown:
+        raise ValueError(
+            f"unknown environment argument(s) {unknown}; the {name} fields are {fields}"
+        )
+    if config is None:
+        return cls(**overrides)
+    return dataclasses.replace(config, **overrides) if overrides else config  # type: ignore[type-var]
+
 
 def resolve_config(config: TrackingConfig | None, overrides: Mapping[str, Any]) -> TrackingConfig:
     """``config`` (default: ``TrackingConfig()``) with the fields in ``overrides`` replaced.
 
     Raises:
-        ValueError: ``config`` is not a TrackingConfig, an override is not a field name
-            (the message lists the fields), or a value is invalid.
+        ValueError: See :func:`with_overrides`.
     """
-    if config is not None and not isinstance(config, TrackingConfig):
-        raise ValueError(f"config must be a TrackingConfig or None, got {config!r}")
-    unknown = sorted(set(overrides) - set(CONFIG_FIELDS))
-    if unknown:
-        raise ValueError(
-            f"unknown environment argument(s) {unknown}; the TrackingConfig fields are "
-            f"{list(CONFIG_FIELDS)}"
-        )
-    if config is None:
-        return TrackingConfig(**overrides)
-    return dataclasses.replace(config, **overrides) if overrides else config
+    return with_overrides(TrackingConfig, config, overrides)

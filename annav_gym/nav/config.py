@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from annav_gym.envs.config import with_overrides
 from annav_gym.envs.events import validate_perturbations
 from annav_gym.envs.randomization import RandomizationConfig
 from annav_gym.nav.grid import robot_radius_m
@@ -202,17 +203,6 @@ def resolve_config(
     """``config`` (default: ``NavigationConfig()``) with the fields in ``overrides`` replaced.
 
     Raises:
-        ValueError: ``config`` is not a NavigationConfig, an override is not a field name
-            (the message lists the fields), or a value is invalid.
+        ValueError: See :func:`annav_gym.envs.config.with_overrides`.
     """
-    if config is not None and not isinstance(config, NavigationConfig):
-        raise ValueError(f"config must be a NavigationConfig or None, got {config!r}")
-    unknown = sorted(set(overrides) - set(CONFIG_FIELDS))
-    if unknown:
-        raise ValueError(
-            f"unknown environment argument(s) {unknown}; the NavigationConfig fields are "
-            f"{list(CONFIG_FIELDS)}"
-        )
-    if config is None:
-        return NavigationConfig(**overrides)
-    return dataclasses.replace(config, **overrides) if overrides else config
+    return with_overrides(NavigationConfig, config, overrides)
