@@ -18,7 +18,7 @@ Every random draw of robot ``i`` comes from the generator handed to :meth:`reset
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -91,6 +91,25 @@ def validate_actions(actions: Any, n: int, v_max: float) -> tuple[np.ndarray, in
 _F64 = np.dtype(np.float64)
 _NO_CLIP = np.zeros(1, dtype=np.int64)
 _NO_CLIP.flags.writeable = False
+
+
+def actuate(
+    events: PerturbationRuntime,
+    world: DiffDriveWorld,
+    u: np.ndarray,
+    step_index: np.ndarray,
+    n_substeps: int,
+    set_robot: Callable[[int, RobotParams], None],
+) -> None:
+    """One control period of physics: fire the due events, delay ``u`` (N, 2) [V], step.
+
+    Shared by the tracking and navigation cores (``set_robot(i, params)`` installs robot
+    ``i``'s new true parameters when a scheduled change fires).
+    """
+    if events.eventful:
+        events.apply_due(step_index, set_robot, world.push)
+    volts = events.delayed_volts(u, step_index) if events.delayed else u
+    world.step(volts, n_substeps)
 
 
 class TrackingCore:
@@ -186,15 +205,12 @@ class TrackingCore:
 
         ``n_clipped`` and ``clipped`` (N,) count what :func:`validate_actions` clipped.
         """
-        events = self.events
-        if events.eventful:
-            events.apply_due(self.task.step_index, self._set_true_robot, self.world.push)
         if n_clipped and clipped is not None:
             self.clipped_total += clipped
         self.u_prev = self.u_applied
         self.u_applied = u
-        volts = events.delayed_volts(u, self.task.step_index) if events.delayed else u
-        self.world.step(volts, self.n_substeps)
+        actuate(self.events, self.world, u, self.task.step_index, self.n_substeps,
+                self._set_true_robot)  # fmt: skip
         self.task.step_index += 1
         self.task.window.max_row += 1  # (ReferenceWindow.advance, inlined)
 

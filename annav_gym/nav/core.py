@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from annav_gym.envs.core import actuate
 from annav_gym.envs.events import PerturbationRuntime, validate_perturbations
 from annav_gym.envs.layout import DIAG_ENERGY_IN
 from annav_gym.envs.randomization import sample_perturbations
@@ -135,9 +136,6 @@ class NavCore:
 
     def step(self, u: np.ndarray, n_clipped: int = 0, clipped: np.ndarray | None = None) -> None:
         """Advance every robot by one control period with validated commands ``u`` (N, 2)."""
-        events = self.events
-        if events.eventful:
-            events.apply_due(self.task.step_index, self.world.set_params, self.world.push)
         if n_clipped and clipped is not None:
             self.clipped_total += clipped
         if self.n == 1:
@@ -146,8 +144,8 @@ class NavCore:
             np.copyto(self.task.dist_prev, self.task.out[:, _DIST])
         self.u_prev = self.u_applied
         self.u_applied = u
-        volts = events.delayed_volts(u, self.task.step_index) if events.delayed else u
-        self.world.step(volts, self.n_substeps)
+        actuate(self.events, self.world, u, self.task.step_index, self.n_substeps,
+                self.world.set_params)  # fmt: skip
         self.scene.advance(self.control_dt)
         self.task.step_index += 1
 
