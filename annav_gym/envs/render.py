@@ -27,7 +27,36 @@ _BG, _PATH, _TRAIL, _ROBOT, _REF = (
 )
 
 
-class Renderer:
+class PygameWindow:
+    """Shows a finished frame: in a window (``"human"``) or as an (H, W, 3) uint8 array.
+
+    Subclasses set ``pygame``, ``mode``, ``fps`` and, in ``"human"`` mode, ``screen`` and
+    ``clock``.
+    """
+
+    pygame: Any
+    mode: str
+    fps: int
+    screen: Any
+    clock: Any
+
+    def _present(self, surf: Any) -> np.ndarray | None:
+        pg = self.pygame
+        if self.mode == "human":
+            self.screen.blit(surf, (0, 0))
+            pg.event.pump()
+            pg.display.flip()
+            self.clock.tick(self.fps)
+            return None
+        return np.transpose(np.array(pg.surfarray.pixels3d(surf)), (1, 0, 2)).copy()
+
+    def close(self) -> None:
+        """Close the window."""
+        if self.mode == "human":
+            self.pygame.display.quit()
+
+
+class Renderer(PygameWindow):
     """Draw the reference path, the trail, the robot footprint and heading, the reference point.
 
     The view is centred on the reference path (first 60 s) with a margin, or with
@@ -144,18 +173,7 @@ class Renderer:
         pg.draw.circle(surf, _REF, self._px(ref[:2]), 5)
         if self.overlay:
             self._text(env)
-        if self.mode == "human":
-            self.screen.blit(surf, (0, 0))
-            pg.event.pump()
-            pg.display.flip()
-            self.clock.tick(self.fps)
-            return None
-        return np.transpose(np.array(pg.surfarray.pixels3d(surf)), (1, 0, 2)).copy()
-
-    def close(self) -> None:
-        """Close the window."""
-        if self.mode == "human":
-            self.pygame.display.quit()
+        return self._present(surf)
 
 
 def configure(env: Any, overlay: bool = False, follow: bool = False,

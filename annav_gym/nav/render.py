@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from annav_gym.envs.render import PygameWindow
 from annav_gym.nav.shapes import Box, Circle
 
 _SIZE_PX = 600
@@ -21,7 +22,7 @@ _BEAM, _HIT, _TRAIL, _PATH = (240, 170, 170), (200, 40, 40), (220, 120, 60), (60
 _MOVING, _ROBOT = (150, 90, 170), (20, 20, 20)
 
 
-class NavRenderer:
+class NavRenderer(PygameWindow):
     """Draw robot ``i`` of a :class:`~annav_gym.nav.core.NavCore` on its map.
 
     Args:
@@ -102,15 +103,4 @@ class NavRenderer:
         pg.draw.line(
             surf, _ROBOT, self._px(x, y), self._px(x + cs * (off + hl), y + sn * (off + hl)), 3
         )
-        if self.mode == "human":
-            self.screen.blit(surf, (0, 0))
-            pg.event.pump()
-            pg.display.flip()
-            self.clock.tick(self.fps)
-            return None
-        return np.transpose(np.array(pg.surfarray.pixels3d(surf)), (1, 0, 2)).copy()
-
-    def close(self) -> None:
-        """Close the window."""
-        if self.mode == "human":
-            self.pygame.display.quit()
+        return self._present(surf)
