@@ -41,6 +41,16 @@ N_BASE_OBS = 13
 
 
 @numba.njit(cache=True, inline="always")
+def _may_hit(ox: float, oy: float, dx: float, dy: float, disc: np.ndarray, best: float) -> bool:
+    """Whether the ray can meet the disc ``[cx, cy, r]`` nearer than ``best`` (a cheap cull)."""
+    ex, ey = disc[0] - ox, disc[1] - oy
+    along = ex * dx + ey * dy
+    if along + disc[2] < 0.0 or along - disc[2] > best:
+        return False
+    return not abs(ex * dy - ey * dx) > disc[2]
+
+
+@numba.njit(cache=True, inline="always")
 def ray_circle(ox: float, oy: float, dx: float, dy: float, c: np.ndarray) -> float:
     """Distance along the unit ray ``o + t d`` to disc ``c = [cx, cy, r]`` (inf: no hit).
 
@@ -219,24 +229,11 @@ def observe(
             best = min(r_max, ray_bounds(ox, oy, dx, dy, bounds[i]))
             for j in range(n_circles[i]):
                 q = circles[i, j]
-                ex, ey = q[0] - ox, q[1] - oy
-                along = ex * dx + ey * dy
-                if along + q[2] < 0.0 or along - q[2] > best:
-                    continue
-                perp = ex * dy - ey * dx
-                if abs(perp) > q[2]:
-                    continue
-                best = min(best, ray_circle(ox, oy, dx, dy, q))
+                if _may_hit(ox, oy, dx, dy, q, best):
+                    best = min(best, ray_circle(ox, oy, dx, dy, q))
             for j in range(n_quads[i]):
-                q = quad_disc[i, j]
-                ex, ey = q[0] - ox, q[1] - oy
-                along = ex * dx + ey * dy
-                if along + q[2] < 0.0 or along - q[2] > best:
-                    continue
-                perp = ex * dy - ey * dx
-                if abs(perp) > q[2]:
-                    continue
-                best = min(best, ray_quad(ox, oy, dx, dy, quads[i, j]))
+                if _may_hit(ox, oy, dx, dy, quad_disc[i, j], best):
+                    best = min(best, ray_quad(ox, oy, dx, dy, quads[i, j]))
             ranges_true[i, b] = best
         # ---- clearance of the footprint rectangle (true pose)
         front, back, half_w = k[5], k[6], k[7]
