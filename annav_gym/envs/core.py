@@ -126,6 +126,8 @@ class TrackingCore:
             :class:`~annav_gym.envs.events.PerturbationRuntime`; above 1 only for
             generators nobody else draws from, and the owner calls ``events.settle``
             before it draws a robot's next episode).
+        curves: Evaluate built-in reference families in the kernel (see
+            :class:`~annav_gym.envs.reference.ReferenceWindow`; the randomised envs).
     """
 
     def __init__(
@@ -138,13 +140,13 @@ class TrackingCore:
         walls: Sequence[Wall] = (),
         *,
         noise_block: int = 1,
+        curves: bool = False,
     ) -> None:
         self.n_substeps = validate_substeps(control_dt, physics_dt)
         self.n, self.nominal, self.control_dt = n, nominal, float(control_dt)
         self.v_max = float(nominal.motor.voltage_max_v)
-        self.task = TrackingTask(
-            n, task, self.control_dt, nominal.wheel.radius_m, nominal.wheel.track_m, self.v_max
-        )
+        radius, track = nominal.wheel.radius_m, nominal.wheel.track_m
+        self.task = TrackingTask(n, task, self.control_dt, radius, track, self.v_max, curves=curves)
         self.world = DiffDriveWorld(nominal, n_robots=n, physics_dt=physics_dt, walls=walls)
         self.events = PerturbationRuntime(n, nominal, self.control_dt, noise_block)
         self.u_prev = np.zeros((n, 2))

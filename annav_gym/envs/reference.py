@@ -19,6 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from annav_gym.trajectories import REFERENCE_COLUMNS, Trajectory, as_array
+from annav_gym.trajectories.kernel import curve_rows, curve_spec, fill_rows
 
 N_COLUMNS = len(REFERENCE_COLUMNS)
 CHUNK_ROWS = 1024
@@ -111,6 +112,40 @@ class ReferenceTable:
         return sum(rows.nbytes for rows in self._chunks.values())
 
 
+class CurveReference:
+    """A built-in family's reference evaluated from its parameter row, never stored.
+
+    The same interface as :class:`ReferenceTable` (``rows``, ``fill``, ``nbytes``) for a
+    trajectory whose :func:`~annav_gym.trajectories.kernel.curve_spec` is not ``None``;
+    rows come from :func:`~annav_gym.trajectories.kernel.fill_rows` (the numba closed
+    forms, equal to ``trajectory.sample`` to rounding).
+
+    Args:
+        trajectory: The trajectory.
+        dt: Control period [s].
+        spec: Its ``curve_spec`` row.
+    """
+
+    def __init__(self, trajectory: Trajectory, dt: float, spec: np.ndarray) -> None:
+        self.trajectory, self.dt, self.spec = trajectory, dt, spec
+
+    def fill(self, out: np.ndarray, start: int) -> None:
+        """Write rows ``start .. start + len(out) - 1`` into ``out`` (shape (L, 7))."""
+        out[:] = self.rows(start, start + out.shape[0])
+
+    def rows(self, start: int, stop: int) -> np.ndarray:
+        """Rows ``start .. stop - 1`` as a new (stop - start, 7) array."""
+        return curve_rows(self.spec, start, stop, self.dt)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the parameter row."""
+        return int(self.spec.nbytes)
+
+
+Reference = ReferenceTable | CurveReference
+
+
 class ReferenceWindow:
     """N robots' reference rows packed into one ``(N, W, 7)`` table for the kernel.
 
@@ -136,6 +171,12 @@ class ReferenceWindow:
             per-robot constants, so the kernel needs no extra argument); default: its own.
         rows: Window rows ``W`` wanted (default ``min(chunk, WINDOW_ROWS)``); the window
             holds ``max(rows, 2 (span + 1))``.
+        curves: Evaluate the built-in families' references in the kernel
+            (:class:`CurveReference`: no sampled rows kept, and the windows of many robots
+            filled in one numba call) instead of sampling them with numpy. Their rows then
+            agree with ``trajectory.sample`` to rounding, not bitwise; other trajectories
+            are sampled as before. The randomised env uses it; the fixed-reference env,
+            whose rows the benchmark's records hold, does not.
     """
 
     def __init__(
@@ -146,12 +187,16 @@ class ReferenceWindow:
         chunk: int = CHUNK_ROWS,
         base: np.ndarray | None = None,
         rows: int | None = None,
+        curves: bool = False,
     ) -> None:
         n = step.shape[0]
         self.n, self.step, self.dt, self.span, self.chunk = n, step, dt, span, chunk
         self.first = min(chunk, FIRST_CHUNK_ROWS)
-        self.references: list[ReferenceTable | None] = [None] * n
-        self._shared: dict[int, tuple[ReferenceTable, int]] = {}  # id(trajectory) -> (table, users)
+        self.references: list[Reference | None] = [None] * n
+        self._shared: dict[int, tuple[Reference, int]] = {}  # id(trajectory) -> (table, users)
+        self.curves = curves
+        self._curve = np.zeros(n, dtype=bool)  # robots on a CurveReference
+        self._spec = np.zeros((n, 0))  # their curve_spec rows (zero-padded), grown on demand
         self._unset = n  # robots that never had a trajectory
         self.width = max(min(chunk, WINDOW_ROWS) if rows is None else rows, 2 * (span + 1))
         self._own: np.ndarray | None = np.zeros((n, self.width, N_COLUMNS))
@@ -199,17 +244,15 @@ class ReferenceWindow:
             ValueError: A trajectory gives non-finite rows or ``v_r <= 0`` (checked before
                 anything changed).
         """
-        heads: dict[int, tuple[ReferenceTable, np.ndarray]] = {}
+        heads: dict[int, tuple[Reference, np.ndarray | None]] = {}
         for trajectory in trajectories:  # sample (and check) every new table first
             key = id(trajectory)
             if key not in heads:
                 shared = self._shared.get(key)
-                ref = (
-                    shared[0]
-                    if shared
-                    else ReferenceTable(trajectory, self.dt, self.chunk, keep=2, first=self.first)
-                )
-                heads[key] = (ref, ref.rows(0, self.width))
+                ref = shared[0] if shared else self._new_reference(trajectory)
+                head = None if isinstance(ref, CurveReference) else ref.rows(0, self.width)
+                heads[key] = (ref, head)
+        self._curve_heads(heads)
         if self._own is None and any(
             heads[id(t)][0] is not self._common_ref() for t in trajectories
         ):
@@ -220,13 +263,47 @@ class ReferenceWindow:
             table, users = self._shared.get(id(trajectory), (ref, 0))
             self._shared[id(trajectory)] = (table, users + 1)
             self.references[i] = ref
+            self._curve[i] = isinstance(ref, CurveReference)
+            if isinstance(ref, CurveReference):
+                self._spec[i, : ref.spec.shape[0]] = ref.spec
+                self._spec[i, ref.spec.shape[0] :] = 0.0
             if self._own is not None:
                 self._own[i] = head
             self.base[i] = self.step[i] = 0  # max_row stays an upper bound: good enough
         if self._own is not None and self._unset == 0 and len(self._shared) == 1:
             self._share()
 
-    def _common_ref(self) -> ReferenceTable | None:
+    def _new_reference(self, trajectory: Trajectory) -> Reference:
+        spec = curve_spec(trajectory) if self.curves else None
+        if spec is None:
+            return ReferenceTable(trajectory, self.dt, self.chunk, keep=2, first=self.first)
+        return CurveReference(trajectory, self.dt, spec)
+
+    def _curve_heads(self, heads: dict[int, tuple[Reference, np.ndarray | None]]) -> None:
+        """Evaluate the first rows of every new curve of ``heads`` in one kernel call."""
+        keys = [key for key, (_, head) in heads.items() if head is None]
+        if not keys:
+            return
+        refs = [heads[key][0] for key in keys]
+        width = max(ref.spec.shape[0] for ref in refs)  # type: ignore[union-attr]
+        if width > self._spec.shape[1]:
+            self._spec = np.pad(self._spec, ((0, 0), (0, width - self._spec.shape[1])))
+        specs = np.zeros((len(refs), width))
+        for m, ref in enumerate(refs):
+            specs[m, : ref.spec.shape[0]] = ref.spec  # type: ignore[union-attr]
+        rows = np.empty((len(refs), self.width, N_COLUMNS))
+        m = np.arange(len(refs))
+        if fill_rows(specs, m, np.zeros(len(refs), dtype=np.int64), self.dt, rows):
+            bad = next(r.trajectory for k, r in enumerate(refs) if
+                       fill_rows(specs, m[k : k + 1], m[:1] * 0, self.dt, rows))  # fmt: skip
+            raise ValueError(
+                f"trajectory {bad!r} returned non-finite values "
+                "or a non-positive reference speed v_r (must be > 0)"
+            )
+        for key, ref, head in zip(keys, refs, rows, strict=True):
+            heads[key] = (ref, head)
+
+    def _common_ref(self) -> Reference | None:
         """The table every robot follows (in shared mode)."""
         return next(iter(self._shared.values()))[0] if len(self._shared) == 1 else None
 
@@ -299,14 +376,17 @@ class ReferenceWindow:
         due = np.flatnonzero(row + self.span >= width)
         if len(due):
             self.base[due] = self.step[due]
+            curve = due[self._curve[due]]
+            if len(curve) and fill_rows(self._spec, curve, self.step[curve], self.dt, own):
+                raise ValueError("a reference curve gave non-finite rows or v_r <= 0")
             groups: dict[int, list[int]] = {}
-            for i in due.tolist():
+            for i in due[~self._curve[due]].tolist():
                 ref = self.references[i]
                 if ref is not None:  # (a robot never reset reads its zero rows)
                     groups.setdefault(id(ref), []).append(i)
             for members in groups.values():
                 ref = self.references[members[0]]
-                assert ref is not None
+                assert isinstance(ref, ReferenceTable)
                 if len(members) == 1:
                     ref.fill(own[members[0]], int(self.step[members[0]]))
                     continue
@@ -329,4 +409,5 @@ class ReferenceWindow:
         """Bytes held: the windows (or the common table) and every sampled chunk."""
         own, common = self._own, self._common
         held = own.nbytes if own is not None else (0 if common is None else common.nbytes)
-        return held + sum(ref.nbytes for ref, _ in self._shared.values())
+        tables = sum(ref.nbytes for ref, _ in self._shared.values())
+        return held + tables + self._spec.nbytes + self._curve.nbytes

@@ -34,7 +34,7 @@ from annav_gym.envs.layout import (
     TERMS,
     VOLTS,
 )
-from annav_gym.envs.reference import ReferenceTable, ReferenceWindow
+from annav_gym.envs.reference import Reference, ReferenceWindow
 from annav_gym.trajectories import Trajectory
 
 
@@ -309,6 +309,7 @@ class TrackingTask:
         nominal_radius_m: Wheel radius the encoders assume [m].
         nominal_track_m: Track width the encoders assume [m].
         v_max: Supply voltage limit [V].
+        curves: Evaluate built-in reference families in the kernel (``ReferenceWindow``).
     """
 
     def __init__(
@@ -319,6 +320,7 @@ class TrackingTask:
         nominal_radius_m: float,
         nominal_track_m: float,
         v_max: float,
+        curves: bool = False,
     ) -> None:
         self.n, self.config, self.control_dt = n, config, control_dt
         self.stride = max(1, round(config.preview_dt_s / control_dt))
@@ -332,7 +334,7 @@ class TrackingTask:
                config.lost_distance_m, self.stride, config.preview_points, 0.0]  # fmt: skip
         self.const = np.tile(np.array(row), (n, 1))
         self.step_index = np.zeros(n, dtype=np.int64)
-        self.window = ReferenceWindow(self.step_index, control_dt, self.span,
+        self.window = ReferenceWindow(self.step_index, control_dt, self.span, curves=curves,
                                       base=self.const[:, C["window_base_step"]])  # fmt: skip
         self.out = np.zeros((n, N_OUT))
 
@@ -342,7 +344,7 @@ class TrackingTask:
         return len(self.fields)
 
     @property
-    def references(self) -> list[ReferenceTable | None]:
+    def references(self) -> list[Reference | None]:
         """Each robot's sampled reference (robots on one trajectory object share one)."""
         return self.window.references
 

@@ -136,7 +136,7 @@ class TrackingEnv(RobotEnv):
         self.nominal = self.episodes.nominal
         cfg = self.config
         self.core = TrackingCore(1, self.nominal, cfg.task, cfg.control_dt, cfg.physics_dt,
-                                 cfg.walls)  # fmt: skip
+                                 cfg.walls, curves=cfg.randomize)  # fmt: skip
         self.control_dt, self.physics_dt = self.core.control_dt, cfg.physics_dt
         self.v_max = self.core.v_max
         self.observation_space, self.action_space = single_spaces(self.core)

@@ -71,7 +71,8 @@ class TrackingVectorEnv(RobotVectorEnv):
         self.episodes = EpisodeSource(cfg)
         self.nominal = self.episodes.nominal
         self.core = TrackingCore(self.num_envs, self.nominal, cfg.task, cfg.control_dt,
-                                 cfg.physics_dt, cfg.walls, noise_block=NOISE_BLOCK)  # fmt: skip
+                                 cfg.physics_dt, cfg.walls, noise_block=NOISE_BLOCK,
+                                 curves=cfg.randomize)  # fmt: skip
         self.control_dt, self.v_max = self.core.control_dt, self.core.v_max
         self.single_observation_space, self.single_action_space = single_spaces(self.core)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
