@@ -26,8 +26,8 @@ CHUNK_ROWS = 1024
 """Rows sampled at a time after the first chunk."""
 FIRST_CHUNK_ROWS = 256
 """Rows of a trajectory's first chunk (what a reset samples)."""
-WINDOW_ROWS = 112
-"""Rows of each robot's window (at least twice the preview span, see ReferenceWindow)."""
+WINDOW_ROWS = 64
+"""Rows of each robot's ring window (at least the preview span + 2, see ReferenceWindow)."""
 
 
 class ReferenceTable:
@@ -115,10 +115,11 @@ class ReferenceTable:
 class CurveReference:
     """A built-in family's reference evaluated from its parameter row, never stored.
 
-    The same interface as :class:`ReferenceTable` (``rows``, ``fill``, ``nbytes``) for a
-    trajectory whose :func:`~annav_gym.trajectories.kernel.curve_spec` is not ``None``;
-    rows come from :func:`~annav_gym.trajectories.kernel.fill_rows` (the numba closed
-    forms, equal to ``trajectory.sample`` to rounding).
+    For a trajectory whose :func:`~annav_gym.trajectories.kernel.curve_spec` is not
+    ``None``: the interface of :class:`ReferenceTable` that the window and the renderer
+    use (``rows``, ``nbytes``), with rows from the numba closed forms
+    (:func:`~annav_gym.trajectories.kernel.fill_rows`, equal to ``trajectory.sample`` to
+    rounding).
 
     Args:
         trajectory: The trajectory.
@@ -128,10 +129,6 @@ class CurveReference:
 
     def __init__(self, trajectory: Trajectory, dt: float, spec: np.ndarray) -> None:
         self.trajectory, self.dt, self.spec = trajectory, dt, spec
-
-    def fill(self, out: np.ndarray, start: int) -> None:
-        """Write rows ``start .. start + len(out) - 1`` into ``out`` (shape (L, 7))."""
-        out[:] = self.rows(start, start + out.shape[0])
 
     def rows(self, start: int, stop: int) -> np.ndarray:
         """Rows ``start .. stop - 1`` as a new (stop - start, 7) array."""
@@ -147,18 +144,22 @@ Reference = ReferenceTable | CurveReference
 
 
 class ReferenceWindow:
-    """N robots' reference rows packed into one ``(N, W, 7)`` table for the kernel.
+    """N robots' reference rows packed into one ``(N, W, 7)`` ring table for the kernel.
 
-    Row ``r`` of robot ``i`` holds its reference at control step ``base[i] + r``; at step
-    ``step[i]`` (the task's clock, shared) the kernel reads rows
-    ``step[i] - base[i] .. step[i] - base[i] + span`` (current step and preview). When a
-    robot would read past the window, its window is re-based at its current step.
+    Robot ``i``'s reference at control step ``k`` sits in row ``k % W`` of its window. At
+    step ``step[i]`` (the task's clock, shared) the kernel reads the rows of steps
+    ``step[i] .. step[i] + span`` (current step and preview), so a window holds the rows
+    of ``W`` consecutive steps from at most the current one: when a robot is within
+    ``span`` rows of its last held step, the rows up to ``step[i] + W - 1`` are written
+    over the ones it has passed. Each row is thus computed once (not again at every
+    re-basing), and ``W`` need only be a little above ``span + 1``.
 
     When every robot follows one trajectory (a fixed-reference vector env), the robots
     need no windows of their own: :attr:`table` is then one ``(L, 7)`` array of that
-    trajectory's rows ``0 .. L - 1`` seen by every robot (``base = 0``; a read-only
-    broadcast view), extended as the robots advance, so that the memory per robot does
-    not grow with N. Any other trajectory brings back the per-robot windows.
+    trajectory's rows ``0 .. L - 1`` seen by every robot (a read-only broadcast view),
+    extended as the robots advance (``L`` stays above every ``step + span``, so
+    ``k % L = k``), and the memory per robot does not grow with N. Any other trajectory
+    brings back the per-robot windows.
 
     Args:
         step: (N,) int64 control steps since each robot's reset; the caller owns it and
@@ -167,10 +168,8 @@ class ReferenceWindow:
         span: Rows read beyond the current one (preview stride times preview points).
         chunk: Rows per sampled chunk (see :class:`ReferenceTable`; its first chunk has
             ``min(chunk, FIRST_CHUNK_ROWS)`` rows).
-        base: (N,) float64 array to keep ``base`` in (e.g. a column of the kernel's
-            per-robot constants, so the kernel needs no extra argument); default: its own.
-        rows: Window rows ``W`` wanted (default ``min(chunk, WINDOW_ROWS)``); the window
-            holds ``max(rows, 2 (span + 1))``.
+        rows: Window rows ``W`` wanted (default :data:`WINDOW_ROWS`); the window holds
+            ``max(rows, span + 2)``.
         curves: Evaluate the built-in families' references in the kernel
             (:class:`CurveReference`: no sampled rows kept, and the windows of many robots
             filled in one numba call) instead of sampling them with numpy. Their rows then
@@ -185,7 +184,6 @@ class ReferenceWindow:
         dt: float,
         span: int,
         chunk: int = CHUNK_ROWS,
-        base: np.ndarray | None = None,
         rows: int | None = None,
         curves: bool = False,
     ) -> None:
@@ -198,13 +196,12 @@ class ReferenceWindow:
         self._curve = np.zeros(n, dtype=bool)  # robots on a CurveReference
         self._spec = np.zeros((n, 0))  # their curve_spec rows (zero-padded), grown on demand
         self._unset = n  # robots that never had a trajectory
-        self.width = max(min(chunk, WINDOW_ROWS) if rows is None else rows, 2 * (span + 1))
+        self.width = max(WINDOW_ROWS if rows is None else rows, span + 2)
         self._own: np.ndarray | None = np.zeros((n, self.width, N_COLUMNS))
         self._common: np.ndarray | None = None  # (L, 7) when every robot follows one table
         self._view: np.ndarray | None = None
-        self.base = np.zeros(n) if base is None else base  # whole steps, exact in float64
-        self.base[:] = 0.0
-        self.max_row = 0  # >= max(step - base), tracked without a reduction per step
+        self.held = np.full(n, self.width, dtype=np.int64)  # steps below it are written
+        self.slack = self.width  # <= min(held - step): rows left before a refill is due
 
     @property
     def table(self) -> np.ndarray:
@@ -225,10 +222,14 @@ class ReferenceWindow:
         """Whether every robot reads one common table (see the class doc)."""
         return self._own is None
 
-    @property
-    def row(self) -> np.ndarray:
-        """(N,) each robot's current row in :attr:`table`."""
-        return (self.step - self.base).astype(np.int64)
+    def ahead(self, i: int) -> np.ndarray:
+        """Robot ``i``'s rows of steps ``step[i] .. step[i] + span``, as the kernel reads them."""
+        width = self.table.shape[1]
+        return self.table[i, (int(self.step[i]) + np.arange(self.span + 1)) % width]
+
+    def current(self, i: int) -> np.ndarray:
+        """Robot ``i``'s reference row at its current step (a view)."""
+        return self.table[i, int(self.step[i]) % self.table.shape[1]]
 
     def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
         """Robot ``i`` follows ``trajectory`` from step 0 (robots on one object share it).
@@ -268,8 +269,9 @@ class ReferenceWindow:
                 self._spec[i, : ref.spec.shape[0]] = ref.spec
                 self._spec[i, ref.spec.shape[0] :] = 0.0
             if self._own is not None:
-                self._own[i] = head
-            self.base[i] = self.step[i] = 0  # max_row stays an upper bound: good enough
+                self._own[i] = head  # steps 0 .. W - 1 in rows 0 .. W - 1
+            self.step[i] = 0
+            self.held[i] = self.width  # (slack stays a lower bound: good enough)
         if self._own is not None and self._unset == 0 and len(self._shared) == 1:
             self._share()
 
@@ -284,23 +286,26 @@ class ReferenceWindow:
         keys = [key for key, (_, head) in heads.items() if head is None]
         if not keys:
             return
-        refs = [heads[key][0] for key in keys]
-        width = max(ref.spec.shape[0] for ref in refs)  # type: ignore[union-attr]
+        curves = [heads[key][0] for key in keys]
+        specs = [ref.spec for ref in curves if isinstance(ref, CurveReference)]
+        width = max(spec.shape[0] for spec in specs)
         if width > self._spec.shape[1]:
             self._spec = np.pad(self._spec, ((0, 0), (0, width - self._spec.shape[1])))
-        specs = np.zeros((len(refs), width))
-        for m, ref in enumerate(refs):
-            specs[m, : ref.spec.shape[0]] = ref.spec  # type: ignore[union-attr]
-        rows = np.empty((len(refs), self.width, N_COLUMNS))
-        m = np.arange(len(refs))
-        if fill_rows(specs, m, np.zeros(len(refs), dtype=np.int64), self.dt, rows):
-            bad = next(r.trajectory for k, r in enumerate(refs) if
-                       fill_rows(specs, m[k : k + 1], m[:1] * 0, self.dt, rows))  # fmt: skip
+        packed = np.zeros((len(specs), width))
+        for m, spec in enumerate(specs):
+            packed[m, : spec.shape[0]] = spec
+        rows = np.empty((len(specs), self.width, N_COLUMNS))
+        m = np.arange(len(specs))
+        zero, stop = np.zeros(len(specs), dtype=np.int64), np.full(len(specs), self.width)
+        if fill_rows(packed, m, zero, stop, self.dt, rows):
+            one = (zero[:1], stop[:1], self.dt, rows)
+            bad = next(ref.trajectory for k, ref in enumerate(curves)
+                       if fill_rows(packed, m[k : k + 1], *one))  # fmt: skip
             raise ValueError(
                 f"trajectory {bad!r} returned non-finite values "
                 "or a non-positive reference speed v_r (must be > 0)"
             )
-        for key, ref, head in zip(keys, refs, rows, strict=True):
+        for key, ref, head in zip(keys, curves, rows, strict=True):
             heads[key] = (ref, head)
 
     def _common_ref(self) -> Reference | None:
@@ -316,15 +321,14 @@ class ReferenceWindow:
             return
         self._common = ref.rows(0, length)
         self._own, self._view = None, None
-        self.base[:] = 0.0
-        self.max_row = int(self.step.max())
+        self.slack = length - int(self.step.max())
 
     def _materialize(self) -> None:
-        """Leave shared mode: every robot gets its own window again, re-based now."""
+        """Leave shared mode: every robot gets its own window again, written now."""
         self._own = np.zeros((self.n, self.width, N_COLUMNS))
         self._common, self._view = None, None
-        self.base[:] = -float(self.width)  # every window is due: re-based below
-        self.rebase()
+        self.held[:] = self.step  # every window is due: written below
+        self.refill()
 
     def _release(self, i: int) -> None:
         """Robot ``i`` stops following its trajectory (its table goes with the last user)."""
@@ -342,25 +346,26 @@ class ReferenceWindow:
 
     def advance(self) -> None:
         """Note that every robot's step moved on by one."""
-        self.max_row += 1
+        self.slack -= 1
 
     def ensure(self) -> None:
-        """Re-base the windows of the robots that would read past their end."""
-        if self.max_row + self.span >= self.table.shape[1]:
-            self.rebase()
+        """Write the rows of the robots that would read past what their window holds."""
+        if self.slack <= self.span:
+            self.refill()
 
-    def rebase(self) -> None:
-        """Re-base, at its current step, every window that ends within ``span`` rows.
+    def refill(self) -> None:
+        """Write, over the rows passed, the rows of every window within ``span`` of its end.
 
         Robots on one table are served by one read of the rows they need. In shared mode
         the common table grows instead (or, grown beyond the robots' windows, is left).
         """
         if self._common is not None:
-            self.max_row = int(self.step.max())
+            top = int(self.step.max())
             length = self._common.shape[0]
-            if self.max_row + self.span < length:
+            if top + self.span < length:
+                self.slack = length - top
                 return
-            grown = max(length + self.chunk, self.max_row + self.width)
+            grown = max(length + self.chunk, top + self.width)
             if 2 * grown >= self.n * self.width:
                 self._materialize()
                 return
@@ -368,41 +373,35 @@ class ReferenceWindow:
             assert ref is not None
             self._common = np.concatenate((self._common, ref.rows(length, grown)))
             self._view = None
+            self.slack = grown - top
             return
         own = self._own
         assert own is not None
-        width = self.width
-        row = self.row
-        due = np.flatnonzero(row + self.span >= width)
+        width, step, held = self.width, self.step, self.held
+        due = np.flatnonzero(held - step <= self.span)
         if len(due):
-            self.base[due] = self.step[due]
-            curve = due[self._curve[due]]
-            if len(curve) and fill_rows(self._spec, curve, self.step[curve], self.dt, own):
-                raise ValueError("a reference curve gave non-finite rows or v_r <= 0")
+            starts, stops = held[due], step[due] + width
+            curve = self._curve[due]
+            if curve.any():
+                if fill_rows(self._spec, due[curve], starts[curve], stops[curve], self.dt, own):
+                    raise ValueError("a reference curve gave non-finite rows or v_r <= 0")
             groups: dict[int, list[int]] = {}
-            for i in due[~self._curve[due]].tolist():
-                ref = self.references[i]
+            for k in np.flatnonzero(~curve).tolist():
+                ref = self.references[due[k]]
                 if ref is not None:  # (a robot never reset reads its zero rows)
-                    groups.setdefault(id(ref), []).append(i)
+                    groups.setdefault(id(ref), []).append(k)
             for members in groups.values():
-                ref = self.references[members[0]]
+                ref = self.references[due[members[0]]]
                 assert isinstance(ref, ReferenceTable)
-                if len(members) == 1:
-                    ref.fill(own[members[0]], int(self.step[members[0]]))
-                    continue
-                rows = np.array(members)
-                steps = self.step[rows]
-                low, high = int(steps.min()), int(steps.max()) + width
+                low, high = int(starts[members].min()), int(stops[members].max())
                 # hold every chunk the group reads (no re-sampling from one step to the next)
                 ref.keep = max(ref.keep, ref._locate(high - 1)[0] - ref._locate(low)[0] + 1)
-                span = ref.rows(low, high)
-                own[rows] = span[(steps - low)[:, None] + np.arange(width)]
-            row = self.row
-        self.max_row = int(row.max())
-
-    def current(self, i: int) -> np.ndarray:
-        """Robot ``i``'s reference row at its current step (a view)."""
-        return self.table[i, int(self.step[i] - self.base[i])]
+                rows = ref.rows(low, high)
+                for k in members:
+                    first, last = int(starts[k]), int(stops[k])
+                    own[due[k], np.arange(first, last) % width] = rows[first - low : last - low]
+            held[due] = stops
+        self.slack = int((held - step).min())
 
     @property
     def nbytes(self) -> int:
@@ -410,4 +409,4 @@ class ReferenceWindow:
         own, common = self._own, self._common
         held = own.nbytes if own is not None else (0 if common is None else common.nbytes)
         tables = sum(ref.nbytes for ref, _ in self._shared.values())
-        return held + tables + self._spec.nbytes + self._curve.nbytes
+        return held + tables + self._spec.nbytes + self._curve.nbytes + self.held.nbytes

@@ -167,7 +167,8 @@ def tracking_row(
 
     Args:
         table: (T, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants.
-        now: Row of the current step; the preview reads rows ``now + j * stride``.
+        now: Row of the current step (< T); the preview reads rows ``now + j * stride``,
+            modulo T (a ring window, see ``ReferenceWindow``; ``stride * points < T``).
         stride: Control steps between preview points.
         points: Number of preview points.
         measured: Measured pose (x m, y m, theta rad).
@@ -192,8 +193,10 @@ def tracking_row(
     row[8] = radius_m * (om_r - om_l) / track_m
     row[9], row[10] = om_l, om_r
     row[11], row[12] = u_l, u_r
+    rows = table.shape[0]
     for j in range(points):
-        p = table[now + (j + 1) * stride]
+        ahead = now + (j + 1) * stride
+        p = table[ahead - rows if ahead >= rows else ahead]
         dx, dy = p[0] - xm, p[1] - ym
         row[13 + 2 * j] = cm * dx + sm * dy
         row[14 + 2 * j] = -sm * dx + cm * dy
@@ -216,10 +219,8 @@ CONST_FIELDS = (
     "lost_distance_m",
     "preview_stride",
     "preview_points",
-    "window_base_step",
 )
 C = {name: k for k, name in enumerate(CONST_FIELDS)}
-_WINDOW_BASE = C["window_base_step"]  # written by ReferenceWindow (a whole step, as float)
 
 
 @numba.njit(cache=True)
@@ -244,10 +245,10 @@ def observe(
         noise: (N, 5) additive sensor noise [dx, dy, dtheta, domega_l, domega_r].
         u_now: (N, 2) command applied this step [V].
         u_prev: (N, 2) command applied the step before [V].
-        table: (N, T, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants.
-        step: (N,) control step of each robot. With ``base`` its constant
-            ``window_base_step`` (the step of its table row 0), rows ``step - base`` to
-            ``step - base + span`` are read.
+        table: (N, T, 7) reference rows [x, y, theta, v, w, dv, dw] at control instants,
+            a ring: step ``k`` of robot ``i`` in row ``k % T`` (``ReferenceWindow``).
+        step: (N,) control step of each robot; rows of steps ``step .. step + span`` are
+            read.
         const: (N, len(CONST_FIELDS)) per-robot constants.
         bound: (D,) symmetric observation bounds.
         obs: (N, D) float32 output.
@@ -255,7 +256,7 @@ def observe(
     """
     for i in range(kin.shape[0]):
         k = const[i]
-        now = step[i] - int(k[_WINDOW_BASE])
+        now = step[i] % table.shape[1]
         ref = table[i, now]
         x, y, th = kin[i, 0], kin[i, 1], kin[i, 2]
         c, s = math.cos(th), math.sin(th)
@@ -331,11 +332,10 @@ class TrackingTask:
         w = config.reward
         row = [nominal_radius_m, nominal_track_m, v_max, nominal_radius_m, nominal_track_m,
                w.position, w.heading, w.effort, w.smoothness, w.position_scale_m,
-               config.lost_distance_m, self.stride, config.preview_points, 0.0]  # fmt: skip
+               config.lost_distance_m, self.stride, config.preview_points]  # fmt: skip
         self.const = np.tile(np.array(row), (n, 1))
         self.step_index = np.zeros(n, dtype=np.int64)
-        self.window = ReferenceWindow(self.step_index, control_dt, self.span, curves=curves,
-                                      base=self.const[:, C["window_base_step"]])  # fmt: skip
+        self.window = ReferenceWindow(self.step_index, control_dt, self.span, curves=curves)
         self.out = np.zeros((n, N_OUT))
 
     @property
@@ -395,8 +395,8 @@ class TrackingTask:
             u_prev: (N, 2) the command before.
         """
         window = self.window
-        if window.max_row + self.span >= window.table.shape[1]:
-            window.rebase()
+        if window.slack <= self.span:
+            window.refill()
         obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
         observe(kin, wheel, noise, u_now, u_prev, window.table, self.step_index, self.const,
                 self.bound, obs, self.out)  # fmt: skip

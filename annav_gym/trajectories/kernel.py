@@ -154,21 +154,23 @@ def _local(spec: np.ndarray, t: float) -> tuple[float, ...]:
 
 
 @numba.njit(cache=True, error_model="numpy")  # (v = 0 gives inf, counted as bad)
-def _rows(spec: np.ndarray, start: int, dt: float, out: np.ndarray) -> int:
-    """Rows ``[x, y, theta, v, w, dv, dw]`` of steps ``start ..`` into ``out`` (L, 7).
+def _rows(spec: np.ndarray, start: int, stop: int, dt: float, out: np.ndarray, origin: int) -> int:
+    """Rows ``[x, y, theta, v, w, dv, dw]`` of steps ``start .. stop - 1`` into ``out``.
 
-    Returns the number of rows that are not finite or have ``v <= 0``.
+    Step ``k`` goes to row ``(k - origin) % len(out)``. Returns the number of rows that
+    are not finite or have ``v <= 0``.
     """
     p0x, p0y, d0x, d0y, _, _, _, _ = _local(spec, 0.0)
     phi = spec[3] - math.atan2(d0y, d0x)
     cp, sp = math.cos(phi), math.sin(phi)
     ox, oy = spec[1], spec[2]
     no_dw = int(spec[0]) == ROUNDED_SQUARE  # (its Dirac impulses of dw are ignored)
+    width = out.shape[0]
     bad = 0
-    for r in range(out.shape[0]):
-        px, py, d1x, d1y, d2x, d2y, d3x, d3y = _local(spec, (start + r) * dt)
+    for k in range(start, stop):
+        px, py, d1x, d1y, d2x, d2y, d3x, d3y = _local(spec, k * dt)
         qx, qy = px - p0x, py - p0y
-        row = out[r]
+        row = out[(k - origin) % width]
         row[0] = qx * cp - qy * sp + ox
         row[1] = qx * sp + qy * cp + oy
         theta = math.atan2(d1x * sp + d1y * cp, d1x * cp - d1y * sp)
@@ -193,16 +195,23 @@ def _rows(spec: np.ndarray, start: int, dt: float, out: np.ndarray) -> int:
 
 @numba.njit(cache=True)
 def fill_rows(
-    spec: np.ndarray, robots: np.ndarray, starts: np.ndarray, dt: float, out: np.ndarray
+    spec: np.ndarray,
+    robots: np.ndarray,
+    starts: np.ndarray,
+    stops: np.ndarray,
+    dt: float,
+    out: np.ndarray,
 ) -> int:
-    """Each robot ``robots[j]``'s rows from step ``starts[j]`` into ``out[robots[j]]``.
+    """Each robot ``robots[j]``'s rows of steps ``starts[j] .. stops[j] - 1``, as a ring.
 
     Args:
         spec: (N, S) the robots' :func:`curve_spec` rows (zero-padded).
         robots: (M,) robot indices.
         starts: (M,) first control step of each.
+        stops: (M,) one past the last step (at most ``W`` after the start).
         dt: Control period [s].
-        out: (N, W, 7) the robots' windows (the first ``W`` rows from ``starts[j]``).
+        out: (N, W, 7) the robots' windows; step ``k`` of robot ``i`` goes to
+            ``out[i, k % W]``.
 
     Returns:
         The number of rows that are not finite or have ``v <= 0`` (0 for a valid family).
@@ -210,13 +219,13 @@ def fill_rows(
     bad = 0
     for j in range(robots.shape[0]):
         i = robots[j]
-        bad += _rows(spec[i], starts[j], dt, out[i])
+        bad += _rows(spec[i], starts[j], stops[j], dt, out[i], 0)
     return bad
 
 
 def curve_rows(spec: np.ndarray, start: int, stop: int, dt: float) -> np.ndarray:
     """Rows of control steps ``start .. stop - 1`` of one :func:`curve_spec` row, (L, 7)."""
     out = np.empty((stop - start, 7))
-    if _rows(spec, start, dt, out):
+    if _rows(spec, start, stop, dt, out, start):
         raise ValueError(f"curve spec {spec!r} gives non-finite rows or v_r <= 0")
     return out

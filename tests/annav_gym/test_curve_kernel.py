@@ -66,9 +66,17 @@ def test_batched_fill_gives_each_robot_its_own_rows_bitwise():
     out = np.zeros((12, 30, 7))
     robots = np.array([11, 2, 5, 0])
     starts = np.array([0, 17, 400, 3], dtype=np.int64)
-    assert fill_rows(spec, robots, starts, DT, out) == 0
+    assert fill_rows(spec, robots, starts, starts + 30, DT, out) == 0
     for i, start in zip(robots, starts, strict=True):
-        np.testing.assert_array_equal(out[i], curve_rows(specs[i], int(start), int(start) + 30, DT))
+        rows = curve_rows(specs[i], int(start), int(start) + 30, DT)
+        np.testing.assert_array_equal(out[i, (start + np.arange(30)) % 30], rows)  # a ring
+    # a partial refill writes its steps' rows only, over the rows of steps 30 earlier
+    before = out[2].copy()
+    assert fill_rows(spec, robots[1:2], starts[1:2] + 30, starts[1:2] + 35, DT, out) == 0
+    written = (17 + 30 + np.arange(5)) % 30
+    np.testing.assert_array_equal(out[2, written], curve_rows(specs[2], 47, 52, DT))
+    kept = np.setdiff1d(np.arange(30), written)
+    np.testing.assert_array_equal(out[2, kept], before[kept])
     untouched = np.setdiff1d(np.arange(12), robots)
     assert np.all(out[untouched] == 0.0)
 

@@ -36,15 +36,14 @@ def test_window_rows_are_the_analytic_rows_bitwise():
         assert np.array_equal(step, steps_of)
         window.ensure()
         for i, traj in enumerate((shared, shared, other)):
-            rows = window.table[i, window.row[i] : window.row[i] + span + 1]
             np.testing.assert_array_equal(
-                rows, full[id(traj)][steps_of[i] : steps_of[i] + span + 1]
+                window.ahead(i), full[id(traj)][steps_of[i] : steps_of[i] + span + 1]
             )
             np.testing.assert_array_equal(window.current(i), full[id(traj)][steps_of[i]])
         step += 1
         window.advance()
         steps_of += 1
-    assert window.table.shape == (3, max(16, 2 * (span + 1)), 7)  # never grew
+    assert window.table.shape == (3, WINDOW_ROWS, 7)  # never grew
     assert all(len(r._chunks) <= r.keep for r in window.references if r is not None)
     assert window.references[0] is window.references[1]  # one trajectory, one table
 
@@ -86,12 +85,12 @@ def _long_rollout(steps):
 
 
 def test_long_episode_observations_do_not_depend_on_the_window(monkeypatch):
-    steps = 3000  # the default window re-bases about every 80 steps
+    steps = 3000  # the default window is written over about every 14 steps
     env, obs, refs = _long_rollout(steps)
     assert env.task.table.shape == (1, WINDOW_ROWS, 7)  # bounded
     np.testing.assert_array_equal(refs, analytic(env.config.make_trajectory(), steps + 1)[:, :3])
-    small = functools.partial(ReferenceWindow, chunk=7)  # re-bases every few steps
+    small = functools.partial(ReferenceWindow, chunk=7, rows=1)  # rows written every step
     monkeypatch.setattr(task_module, "ReferenceWindow", small)
     tiny, obs_tiny, _ = _long_rollout(steps)
-    assert tiny.task.table.shape == (1, 2 * (env.task.span + 1), 7)
+    assert tiny.task.table.shape == (1, env.task.span + 2, 7)
     np.testing.assert_array_equal(obs, obs_tiny)
