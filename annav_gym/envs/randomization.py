@@ -13,6 +13,7 @@ import numpy as np
 
 from annav_gym.perturbations import ParameterOffsets, Perturbations, Push, SensorNoise
 from annav_gym.trajectories import RANDOM_FAMILIES, Trajectory
+from annav_gym.trajectories.base import uniform
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,11 @@ class RandomizationConfig:
 
 
 def _uniform(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
-    return float(rng.uniform(bounds[0], bounds[1]))
+    return uniform(rng, bounds[0], bounds[1])
+
+
+_QUIET = SensorNoise()
+_NOISY = SensorNoise(position_std_m=0.01, heading_std_rad=0.01, wheel_speed_std_radps=0.1)
 
 
 def sample_trajectory(rng: np.random.Generator, speed: float) -> Trajectory:
@@ -81,7 +86,7 @@ def sample_trajectory(rng: np.random.Generator, speed: float) -> Trajectory:
     """
     families = tuple(RANDOM_FAMILIES.values())
     family = families[int(rng.integers(len(families)))]
-    heading = float(rng.uniform(-math.pi, math.pi))
+    heading = uniform(rng, -math.pi, math.pi)
     return family.random(rng, speed=speed, heading=heading)
 
 
@@ -91,7 +96,7 @@ def sample_episode(
     """Draw (trajectory, start offset [dx, dy, dtheta], perturbations) for one episode."""
     trajectory = sample_trajectory(rng, _uniform(rng, cfg.speed_mps))
     p, h = cfg.offset_position_m, cfg.offset_heading_rad
-    offset = np.array([rng.uniform(-p, p), rng.uniform(-p, p), rng.uniform(-h, h)])
+    offset = np.array([uniform(rng, -p, p), uniform(rng, -p, p), uniform(rng, -h, h)])
     return trajectory, offset, sample_perturbations(rng, cfg)
 
 
@@ -104,16 +109,14 @@ def sample_perturbations(rng: np.random.Generator, cfg: RandomizationConfig) -> 
         friction_scale=_uniform(rng, cfg.friction_scale),
         wheel_radius_scale=_uniform(rng, cfg.wheel_radius_scale),
     )
-    noise = SensorNoise()
-    if rng.uniform() < cfg.noise_probability:
-        noise = SensorNoise(position_std_m=0.01, heading_std_rad=0.01, wheel_speed_std_radps=0.1)
+    noise = _NOISY if rng.random() < cfg.noise_probability else _QUIET
     pushes: tuple[Push, ...] = ()
-    if rng.uniform() < cfg.push_probability:
+    if rng.random() < cfg.push_probability:
         pushes = (
             Push(
                 time_s=_uniform(rng, (2.0, 20.0)),
                 force_n=_uniform(rng, (10.0, 40.0)),
-                direction_rad=float(rng.uniform(-math.pi, math.pi)),
+                direction_rad=uniform(rng, -math.pi, math.pi),
             ),
         )
     return Perturbations(offsets=offsets, pushes=pushes, noise=noise)

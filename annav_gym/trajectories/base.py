@@ -67,6 +67,17 @@ def as_array(sample: ReferenceSample) -> Array:
 
 
 # --- Helpers ------------------------------------------------------------------------------
+def uniform(rng: np.random.Generator, low: float, high: float) -> float:
+    """``float(rng.uniform(low, high))``, bitwise, at about a third of its cost.
+
+    numpy's ``Generator.uniform`` computes ``low + (high - low) * next_double``; one
+    ``rng.random()`` is that ``next_double`` without the argument handling (about 0.5 us
+    against 1.7 us; randomised resets draw a dozen). ``tests/annav_gym/test_randomization.py``
+    checks the equality.
+    """
+    return low + (high - low) * rng.random()
+
+
 def _fail(owner: object, name: str, value: object, allowed: str) -> ValueError:
     return ValueError(f"{type(owner).__name__}.{name} must be {allowed}, got {value!r}")
 

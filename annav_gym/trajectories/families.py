@@ -26,11 +26,8 @@ from annav_gym.trajectories.base import (
     _is_int,
     _non_negative,
     _positive,
+    uniform,
 )
-
-
-def _uniform(rng: np.random.Generator, low: float, high: float) -> float:
-    return float(rng.uniform(low, high))
 
 
 @dataclass(frozen=True)
@@ -87,7 +84,7 @@ class Circle(ParametricCurve):
     @classmethod
     def random(cls, rng: np.random.Generator, speed: float, heading: float) -> Circle:
         """Radius ~ U(0.6, 3.0) m, then clockwise with probability 1/2."""
-        radius = _uniform(rng, 0.6, 3.0)
+        radius = uniform(rng, 0.6, 3.0)
         return cls(radius=radius, speed=speed, clockwise=bool(rng.integers(2)), heading=heading)
 
     @property
@@ -146,7 +143,7 @@ class FigureEight(ParametricCurve):
     @classmethod
     def random(cls, rng: np.random.Generator, speed: float, heading: float) -> FigureEight:
         """Size ~ U(1.0, 3.0) m."""
-        return cls(size=_uniform(rng, 1.0, 3.0), speed=speed, heading=heading)
+        return cls(size=uniform(rng, 1.0, 3.0), speed=speed, heading=heading)
 
     @property
     def period(self) -> float:
@@ -197,8 +194,8 @@ class Sinusoid(ParametricCurve):
     @classmethod
     def random(cls, rng: np.random.Generator, speed: float, heading: float) -> Sinusoid:
         """Amplitude ~ U(0.2, 0.8) m, then wavelength ~ U(3, 8) m."""
-        amplitude = _uniform(rng, 0.2, 0.8)
-        wavelength = _uniform(rng, 3.0, 8.0)
+        amplitude = uniform(rng, 0.2, 0.8)
+        wavelength = uniform(rng, 3.0, 8.0)
         return cls(amplitude=amplitude, wavelength=wavelength, speed=speed, heading=heading)
 
     def local_derivatives(self, t: Array) -> Derivatives:
@@ -239,8 +236,8 @@ class RoundedSquare(ParametricCurve):
     @classmethod
     def random(cls, rng: np.random.Generator, speed: float, heading: float) -> RoundedSquare:
         """Side ~ U(1.5, 4.0) m, then corner radius ~ U(0.3, 0.6) m."""
-        side = _uniform(rng, 1.5, 4.0)
-        corner = _uniform(rng, 0.3, 0.6)
+        side = uniform(rng, 1.5, 4.0)
+        corner = uniform(rng, 0.3, 0.6)
         return cls(side=side, corner_radius=corner, speed=speed, heading=heading)
 
     @property

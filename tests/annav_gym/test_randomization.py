@@ -121,3 +121,13 @@ def test_register_trajectory_validates():
 
     with pytest.raises(ValueError, match="random"):
         register_trajectory("no_random", NoRandom, randomize=True)
+
+
+def test_uniform_is_numpys_uniform_bitwise():
+    from annav_gym.trajectories.base import uniform
+
+    ours, numpys = np.random.default_rng(11), np.random.default_rng(11)
+    bounds = [(0.2, 0.6), (-math.pi, math.pi), (0.0, 9.0), (-0.3, 0.3), (1e-3, 1e3), (5.0, 5.0)]
+    for k in range(30_000):
+        low, high = bounds[k % len(bounds)]
+        assert uniform(ours, low, high) == float(numpys.uniform(low, high))
