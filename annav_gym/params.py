@@ -20,7 +20,9 @@ class-representative values, not a calibrated identification of one unit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from collections.abc import Iterable
+from dataclasses import dataclass, field, fields
+from typing import ClassVar, TypeVar
 
 GRAVITY = 9.81
 """Standard gravity [m/s^2]."""
@@ -40,6 +42,43 @@ def _check(
             f"{type(owner).__name__}.{name} must be a finite number in "
             f"{bracket}{low}, {high}], got {value!r}"
         )
+
+
+_Params = TypeVar("_Params", "ChassisParams", "WheelParams", "MotorParams", "RobotParams")
+Rule = tuple[float, float, bool]
+"""``(low, high, low_open)``: a finite number in ``(low, high]`` (``[low, high]`` if not open)."""
+_POSITIVE: Rule = (0.0, math.inf, True)
+_NON_NEGATIVE: Rule = (0.0, math.inf, False)
+
+
+def _validate(owner: object, rules: dict[str, Rule], names: Iterable[str] | None = None) -> None:
+    """Check fields ``names`` (default: every field with a rule) of ``owner`` by ``rules``."""
+    for name in rules if names is None else names:
+        rule = rules.get(name)
+        if rule is not None:
+            _check(owner, name, rule[0], rule[1], low_open=rule[2])
+
+
+def evolve(params: _Params, **changes: object) -> _Params:
+    """A copy of a validated params value with ``changes``, checking only what changed.
+
+    :func:`dataclasses.replace` would rebuild and re-validate every field (about 4 us per
+    object, 25 us for a perturbed robot); the fields that did not change were validated
+    when ``params`` was built. The changed fields are checked by the class's own rules,
+    then its cross-field checks run.
+
+    Raises:
+        ValueError: A changed field outside its range, or an unknown field.
+    """
+    unknown = set(changes) - set(type(params).__dataclass_fields__)
+    if unknown:
+        raise ValueError(f"{type(params).__name__} has no field(s) {sorted(unknown)}")
+    new = object.__new__(type(params))
+    new.__dict__.update(params.__dict__)
+    new.__dict__.update(changes)
+    _validate(new, new._RULES, changes)
+    new._cross_check()
+    return new
 
 
 @dataclass(frozen=True)
@@ -67,13 +106,21 @@ class ChassisParams:
     caster_rolling_resistance: float = 0.02
     footprint_offset_m: float = -0.05
 
+    _RULES: ClassVar[dict[str, Rule]] = {
+        "mass_kg": _POSITIVE,
+        "yaw_inertia_kgm2": _POSITIVE,
+        "length_m": _POSITIVE,
+        "width_m": _POSITIVE,
+        "caster_rolling_resistance": (0.0, 1.0, False),
+    }
+
     def __post_init__(self) -> None:
-        for name in ("mass_kg", "yaw_inertia_kgm2", "length_m", "width_m"):
-            _check(self, name, 0.0)
-        _check(self, "com_offset_m", -self.length_m, self.length_m, low_open=False)
-        _check(self, "caster_offset_m", -self.length_m, self.length_m, low_open=False)
-        _check(self, "caster_rolling_resistance", 0.0, 1.0, low_open=False)
-        _check(self, "footprint_offset_m", -self.length_m, self.length_m, low_open=False)
+        _validate(self, self._RULES)
+        self._cross_check()
+
+    def _cross_check(self) -> None:
+        for name in ("com_offset_m", "caster_offset_m", "footprint_offset_m"):
+            _check(self, name, -self.length_m, self.length_m, low_open=False)
         if self.caster_offset_m == 0.0:
             raise ValueError("ChassisParams.caster_offset_m must be non-zero, got 0.0")
         share = self.com_offset_m / self.caster_offset_m
@@ -105,11 +152,19 @@ class WheelParams:
     friction_coefficient: float = 0.8
     rolling_resistance: float = 0.02
 
+    _RULES: ClassVar[dict[str, Rule]] = {
+        "radius_m": _POSITIVE,
+        "track_m": _POSITIVE,
+        "inertia_kgm2": _POSITIVE,
+        "friction_coefficient": (0.0, 5.0, True),
+        "rolling_resistance": (0.0, 1.0, False),
+    }
+
     def __post_init__(self) -> None:
-        for name in ("radius_m", "track_m", "inertia_kgm2"):
-            _check(self, name, 0.0)
-        _check(self, "friction_coefficient", 0.0, 5.0)
-        _check(self, "rolling_resistance", 0.0, 1.0, low_open=False)
+        _validate(self, self._RULES)
+
+    def _cross_check(self) -> None:
+        """No rule between fields."""
 
 
 @dataclass(frozen=True)
@@ -155,24 +210,25 @@ class MotorParams:
     voltage_max_v: float = 12.0
     current_limit_a: float = 4.2
 
+    _RULES: ClassVar[dict[str, Rule]] = {
+        "resistance_ohm": _POSITIVE,
+        "inductance_h": _NON_NEGATIVE,
+        "torque_constant_nm_per_a": _POSITIVE,
+        "back_emf_v_s_per_rad": _POSITIVE,
+        "gear_ratio": _POSITIVE,
+        "gear_efficiency": (0.0, 1.0, True),
+        "rotor_inertia_kgm2": _NON_NEGATIVE,
+        "viscous_friction_nms": _NON_NEGATIVE,
+        "coulomb_friction_nm": _NON_NEGATIVE,
+        "voltage_max_v": _POSITIVE,
+        "current_limit_a": _POSITIVE,
+    }
+
     def __post_init__(self) -> None:
-        for name in (
-            "resistance_ohm",
-            "torque_constant_nm_per_a",
-            "back_emf_v_s_per_rad",
-            "gear_ratio",
-            "voltage_max_v",
-            "current_limit_a",
-        ):
-            _check(self, name, 0.0)
-        _check(self, "gear_efficiency", 0.0, 1.0)
-        for name in (
-            "inductance_h",
-            "rotor_inertia_kgm2",
-            "viscous_friction_nms",
-            "coulomb_friction_nm",
-        ):
-            _check(self, name, 0.0, low_open=False)
+        _validate(self, self._RULES)
+
+    def _cross_check(self) -> None:
+        """No rule between fields."""
 
 
 @dataclass(frozen=True)
@@ -190,6 +246,10 @@ class RobotParams:
     wheel: WheelParams = field(default_factory=WheelParams)
     motor: MotorParams = field(default_factory=MotorParams)
     name: str = "pioneer_like"
+    _RULES: ClassVar[dict[str, Rule]] = {}
+
+    def _cross_check(self) -> None:
+        """No rule between the parts (each validates itself)."""
 
     # ------------------------------------------------------------------ derived
     @property
@@ -336,20 +396,20 @@ class RobotParams:
         """
         c = self.chassis
         extra_inertia = payload_inertia_kgm2 or c.yaw_inertia_kgm2 * payload_kg / c.mass_kg
-        chassis = replace(
+        chassis = evolve(
             c, mass_kg=c.mass_kg + payload_kg, yaw_inertia_kgm2=c.yaw_inertia_kgm2 + extra_inertia
         )
         m = self.motor
-        motor = replace(
+        motor = evolve(
             m,
             resistance_ohm=m.resistance_ohm * resistance_scale,
             torque_constant_nm_per_a=m.torque_constant_nm_per_a * torque_constant_scale,
             back_emf_v_s_per_rad=m.back_emf_v_s_per_rad * torque_constant_scale,
         )
-        wheel = replace(
+        wheel = evolve(
             self.wheel, friction_coefficient=self.wheel.friction_coefficient * friction_scale
         )
-        return replace(self, chassis=chassis, motor=motor, wheel=wheel)
+        return evolve(self, chassis=chassis, motor=motor, wheel=wheel)
 
     def describe(self) -> dict[str, float]:
         """Flat dict of every parameter and the main derived quantities (for manifests)."""

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
-from annav_gym.params import RobotParams
+from annav_gym.params import RobotParams, evolve
 
 
 def _finite(
@@ -81,8 +81,8 @@ def _apply(offsets: ParameterOffsets, nominal: RobotParams) -> RobotParams:
         friction_scale=offsets.friction_scale,
     )
     if offsets.wheel_radius_scale != 1.0:
-        wheel = replace(true.wheel, radius_m=true.wheel.radius_m * offsets.wheel_radius_scale)
-        true = replace(true, wheel=wheel)
+        wheel = evolve(true.wheel, radius_m=true.wheel.radius_m * offsets.wheel_radius_scale)
+        true = evolve(true, wheel=wheel)
     return true
 
 

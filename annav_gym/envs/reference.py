@@ -292,15 +292,15 @@ class ReferenceWindow:
         if width > self._spec.shape[1]:
             self._spec = np.pad(self._spec, ((0, 0), (0, width - self._spec.shape[1])))
         packed = np.zeros((len(specs), width))
-        for m, spec in enumerate(specs):
-            packed[m, : spec.shape[0]] = spec
+        for k, spec in enumerate(specs):
+            packed[k, : spec.shape[0]] = spec
         rows = np.empty((len(specs), self.width, N_COLUMNS))
-        m = np.arange(len(specs))
+        index = np.arange(len(specs))
         zero, stop = np.zeros(len(specs), dtype=np.int64), np.full(len(specs), self.width)
-        if fill_rows(packed, m, zero, stop, self.dt, rows):
+        if fill_rows(packed, index, zero, stop, self.dt, rows):
             one = (zero[:1], stop[:1], self.dt, rows)
             bad = next(ref.trajectory for k, ref in enumerate(curves)
-                       if fill_rows(packed, m[k : k + 1], *one))  # fmt: skip
+                       if fill_rows(packed, index[k : k + 1], *one))  # fmt: skip
             raise ValueError(
                 f"trajectory {bad!r} returned non-finite values "
                 "or a non-positive reference speed v_r (must be > 0)"

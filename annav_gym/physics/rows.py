@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from annav_gym.params import RobotParams
-from annav_gym.physics.core import CASTER_SPEED_EPS, N_PARAMS, P
+from annav_gym.physics.core import CASTER_SPEED_EPS, N_PARAMS, PARAM_FIELDS
 
 
 def derive_row(params: RobotParams, dt: float) -> np.ndarray:
@@ -59,7 +59,6 @@ def derive_row(params: RobotParams, dt: float) -> np.ndarray:
     ) * values["emf_gain"] / m.resistance_ohm + m.viscous_friction_nms
     j_w = values["j_w"]
     values["theta"] = 0.5 if j_w >= 0.5 * d_max * dt else 1.0 - j_w / (d_max * dt)
-    row = np.empty(N_PARAMS)
-    for name, value in values.items():
-        row[P[name]] = value
-    return row
+    if len(values) != N_PARAMS:
+        raise RuntimeError(f"derive_row sets {sorted(values)}, the kernel reads {PARAM_FIELDS}")
+    return np.array([values[name] for name in PARAM_FIELDS])  # (one call, in kernel order)

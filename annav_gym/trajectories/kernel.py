@@ -18,6 +18,7 @@ sampled through ``sample`` as before.
 from __future__ import annotations
 
 import math
+from typing import Any, cast
 
 import numba
 import numpy as np
@@ -46,30 +47,26 @@ def curve_spec(trajectory: Trajectory) -> np.ndarray | None:
     ``[side, corner radius, speed]``; random smooth ``[speed, n, a, W, f, b, V, g]``
     (each of the last six ``n`` long: amplitudes, angular frequencies, phases per axis).
     """
-    kind = type(trajectory)
+    kind, t = type(trajectory), cast(Any, trajectory)
     if kind is Line:
-        code, own = LINE, [trajectory.speed]
+        code, own = LINE, [t.speed]
     elif kind is Circle:
-        code, own = (
-            CIRCLE,
-            [trajectory.radius, trajectory.speed, -1.0 if trajectory.clockwise else 1.0],
-        )
+        code, own = CIRCLE, [t.radius, t.speed, -1.0 if t.clockwise else 1.0]
     elif kind is FigureEight:
-        code, own = FIGURE_EIGHT, [trajectory.size, trajectory.angular_rate]
+        code, own = FIGURE_EIGHT, [t.size, t.angular_rate]
     elif kind is Sinusoid:
-        om = 2 * math.pi * trajectory.speed / trajectory.wavelength
-        code, own = SINUSOID, [trajectory.amplitude, trajectory.speed, om]
+        om = 2 * math.pi * t.speed / t.wavelength
+        code, own = SINUSOID, [t.amplitude, t.speed, om]
     elif kind is RoundedSquare:
-        code, own = ROUNDED_SQUARE, [trajectory.side, trajectory.corner_radius, trajectory.speed]
+        code, own = ROUNDED_SQUARE, [t.side, t.corner_radius, t.speed]
     elif kind is RandomSmooth:
-        a, lam_x, f, b, lam_y, g = trajectory._modes
-        s = trajectory.speed
+        a, lam_x, f, b, lam_y, g = t._modes
+        s = t.speed
         modes = [a, 2 * np.pi * s / lam_x, f, b, 2 * np.pi * s / lam_y, g]
         code, own = RANDOM_SMOOTH, [s, float(a.shape[0]), *np.concatenate(modes)]
     else:
         return None
-    origin = trajectory.origin  # type: ignore[attr-defined]
-    heading = trajectory.heading  # type: ignore[attr-defined]
+    origin, heading = t.origin, t.heading
     return np.array([code, origin[0], origin[1], heading, *own], dtype=np.float64)
 
 
@@ -127,16 +124,16 @@ def _local(spec: np.ndarray, t: float) -> tuple[float, ...]:
         r, sgn = spec[HEAD], spec[HEAD + 2]
         om = spec[HEAD + 1] / r
         sn, cs = math.sin(om * t), math.cos(om * t)
-        x = (r * sn, r * om * cs, -r * om**2 * sn, -r * om**3 * cs)
-        y = (r * (1 - cs), r * om * sn, r * om**2 * cs, -r * om**3 * sn)
-        return x[0], sgn * y[0], x[1], sgn * y[1], x[2], sgn * y[2], x[3], sgn * y[3]
+        xs = (r * sn, r * om * cs, -r * om**2 * sn, -r * om**3 * cs)
+        ys = (r * (1 - cs), r * om * sn, r * om**2 * cs, -r * om**3 * sn)
+        return xs[0], sgn * ys[0], xs[1], sgn * ys[1], xs[2], sgn * ys[2], xs[3], sgn * ys[3]
     if code == FIGURE_EIGHT:
         a, om = spec[HEAD], spec[HEAD + 1]
         s1, c1 = math.sin(om * t), math.cos(om * t)
         s2, c2 = math.sin(2 * om * t), math.cos(2 * om * t)
-        x = (a * s1, a * om * c1, -a * om**2 * s1, -a * om**3 * c1)
-        y = (a / 2 * s2, a * om * c2, -2 * a * om**2 * s2, -4 * a * om**3 * c2)
-        return x[0], y[0], x[1], y[1], x[2], y[2], x[3], y[3]
+        xs = (a * s1, a * om * c1, -a * om**2 * s1, -a * om**3 * c1)
+        ys = (a / 2 * s2, a * om * c2, -2 * a * om**2 * s2, -4 * a * om**3 * c2)
+        return xs[0], ys[0], xs[1], ys[1], xs[2], ys[2], xs[3], ys[3]
     if code == SINUSOID:
         a, s, om = spec[HEAD], spec[HEAD + 1], spec[HEAD + 2]
         sn, cs = math.sin(om * t), math.cos(om * t)

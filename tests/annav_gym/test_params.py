@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import pytest
@@ -7,6 +8,7 @@ from annav_gym.params import (
     MotorParams,
     RobotParams,
     WheelParams,
+    evolve,
     make_robot,
     pioneer_like,
     small_lab_robot,
@@ -96,3 +98,39 @@ def test_breakaway_voltage_and_limited_torque():
     weak = MotorParams(current_limit_a=0.1)  # limited torque below the resisting torque
     assert RobotParams(motor=weak).breakaway_voltage_v == math.inf
     assert RobotParams(motor=weak).steady_state_wheel_speed(12.0) == 0.0
+
+
+def test_evolve_equals_replace_and_checks_what_changed():
+    chassis = ChassisParams()
+    assert evolve(chassis, mass_kg=12.0) == dataclasses.replace(chassis, mass_kg=12.0)
+    motor = evolve(MotorParams(), resistance_ohm=0.9, back_emf_v_s_per_rad=0.02)
+    assert motor == dataclasses.replace(
+        MotorParams(), resistance_ohm=0.9, back_emf_v_s_per_rad=0.02
+    )
+    with pytest.raises(ValueError, match=r"ChassisParams.mass_kg .* got -1.0"):
+        evolve(chassis, mass_kg=-1.0)
+    with pytest.raises(ValueError, match=r"WheelParams.friction_coefficient .* got nan"):
+        evolve(WheelParams(), friction_coefficient=float("nan"))
+    with pytest.raises(ValueError, match="com_offset_m"):  # the cross-field rule still runs
+        evolve(chassis, com_offset_m=-0.3)
+    with pytest.raises(ValueError, match=r"no field\(s\) \['mas_kg'\]"):
+        evolve(chassis, mas_kg=10.0)
+    assert chassis.mass_kg == 9.0  # (a copy: the original is untouched)
+
+
+def test_perturbed_robot_is_the_robot_built_field_by_field():
+    nominal = RobotParams()
+    true = nominal.with_changes(payload_kg=3.0, resistance_scale=1.2, torque_constant_scale=0.9,
+                                friction_scale=0.5)  # fmt: skip
+    c, m, w = nominal.chassis, nominal.motor, nominal.wheel
+    built = RobotParams(
+        chassis=ChassisParams(**{**c.__dict__, "mass_kg": 12.0,
+                                 "yaw_inertia_kgm2": c.yaw_inertia_kgm2 * (1 + 3.0 / 9.0)}),
+        motor=MotorParams(**{**m.__dict__, "resistance_ohm": m.resistance_ohm * 1.2,
+                             "torque_constant_nm_per_a": m.torque_constant_nm_per_a * 0.9,
+                             "back_emf_v_s_per_rad": m.back_emf_v_s_per_rad * 0.9}),
+        wheel=WheelParams(**{**w.__dict__, "friction_coefficient": w.friction_coefficient * 0.5}),
+    )  # fmt: skip
+    assert true == built
+    with pytest.raises(ValueError, match="mass_kg"):
+        nominal.with_changes(payload_kg=-9.0)
