@@ -329,7 +329,7 @@ class RandomSmooth(ParametricCurve):
         a = (1.0 - ratio) * rng.dirichlet(np.ones(n)) * lam_x / (2 * np.pi)  # a_k W_k / s
         b = self.amplitude * rng.dirichlet(np.ones(n))
         f, g = rng.uniform(0.0, 2 * np.pi, (2, n))
-        modes = np.stack([a, lam_x, f, b, lam_y, g])
+        modes = np.array([a, lam_x, f, b, lam_y, g])
         modes.setflags(write=False)
         object.__setattr__(self, "_modes", modes)
 

@@ -190,10 +190,22 @@ class RobotVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 def with_masks(info: dict[str, Any]) -> dict[str, Any]:
     """Add Gymnasium's ``_key`` masks (which robots have ``key``: all of them, every step).
 
-    One read-only all-True array serves every key of the step.
+    One read-only all-True array of each length serves every key of every step.
     """
-    everyone = np.ones(len(info["time_s"]), dtype=bool)
-    everyone.flags.writeable = False
-    for key in [k for k in info if not k.startswith("_")]:
-        info[f"_{key}"] = everyone
+    n = len(info["time_s"])
+    everyone = _EVERYONE.get(n)
+    if everyone is None:
+        everyone = _EVERYONE[n] = np.ones(n, dtype=bool)
+        everyone.flags.writeable = False
+    info.update({_MASK_NAMES.get(key) or _mask_name(key): everyone
+                 for key in list(info) if key[0] != "_"})  # fmt: skip
     return info
+
+
+_EVERYONE: dict[int, np.ndarray] = {}
+_MASK_NAMES: dict[str, str] = {}
+
+
+def _mask_name(key: str) -> str:
+    name = _MASK_NAMES[key] = f"_{key}"
+    return name
