@@ -70,12 +70,14 @@ def evolve(params: _Params, **changes: object) -> _Params:
     Raises:
         ValueError: A changed field outside its range, or an unknown field.
     """
-    unknown = set(changes) - set(type(params).__dataclass_fields__)
+    kind = type(params)
+    names = kind.__dataclass_fields__
+    unknown = [key for key in changes if key not in names]
     if unknown:
-        raise ValueError(f"{type(params).__name__} has no field(s) {sorted(unknown)}")
-    new = object.__new__(type(params))
-    new.__dict__.update(params.__dict__)
-    new.__dict__.update(changes)
+        raise ValueError(f"{kind.__name__} has no field(s) {sorted(unknown)}")
+    new = object.__new__(kind)
+    for name in names:  # (attribute by attribute: Python then keeps them compactly)
+        object.__setattr__(new, name, changes[name] if name in changes else getattr(params, name))
     _validate(new, new._RULES, changes)
     new._cross_check()
     return new

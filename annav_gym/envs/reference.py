@@ -26,8 +26,9 @@ CHUNK_ROWS = 1024
 """Rows sampled at a time after the first chunk."""
 FIRST_CHUNK_ROWS = 256
 """Rows of a trajectory's first chunk (what a reset samples)."""
-WINDOW_ROWS = 64
-"""Rows of each robot's ring window (at least the preview span + 2, see ReferenceWindow)."""
+REFILL_ROWS = 8
+"""Rows of each robot's ring window beyond the ``span + 1`` the kernel reads: the rows
+written at a time (see ReferenceWindow; 58 rows with the default 5 x 10-step preview)."""
 
 
 class ReferenceTable:
@@ -122,13 +123,21 @@ class CurveReference:
     rounding).
 
     Args:
-        trajectory: The trajectory.
+        trajectory: The trajectory (a built-in family: its ``curve_spec`` is not ``None``).
         dt: Control period [s].
-        spec: Its ``curve_spec`` row.
     """
 
-    def __init__(self, trajectory: Trajectory, dt: float, spec: np.ndarray) -> None:
-        self.trajectory, self.dt, self.spec = trajectory, dt, spec
+    __slots__ = ("trajectory", "dt")
+
+    def __init__(self, trajectory: Trajectory, dt: float) -> None:
+        self.trajectory, self.dt = trajectory, dt
+
+    @property
+    def spec(self) -> np.ndarray:
+        """The trajectory's ``curve_spec`` row (built anew: the window keeps its own copy)."""
+        spec = curve_spec(self.trajectory)
+        assert spec is not None
+        return spec
 
     def rows(self, start: int, stop: int) -> np.ndarray:
         """Rows ``start .. stop - 1`` as a new (stop - start, 7) array."""
@@ -136,8 +145,8 @@ class CurveReference:
 
     @property
     def nbytes(self) -> int:
-        """Bytes of the parameter row."""
-        return int(self.spec.nbytes)
+        """Bytes of sampled rows held: none."""
+        return 0
 
 
 Reference = ReferenceTable | CurveReference
@@ -168,8 +177,8 @@ class ReferenceWindow:
         span: Rows read beyond the current one (preview stride times preview points).
         chunk: Rows per sampled chunk (see :class:`ReferenceTable`; its first chunk has
             ``min(chunk, FIRST_CHUNK_ROWS)`` rows).
-        rows: Window rows ``W`` wanted (default :data:`WINDOW_ROWS`); the window holds
-            ``max(rows, span + 2)``.
+        rows: Rows written at a time, ``W - span - 1`` (default :data:`REFILL_ROWS`;
+            at least 1).
         curves: Evaluate the built-in families' references in the kernel
             (:class:`CurveReference`: no sampled rows kept, and the windows of many robots
             filled in one numba call) instead of sampling them with numpy. Their rows then
@@ -196,7 +205,7 @@ class ReferenceWindow:
         self._curve = np.zeros(n, dtype=bool)  # robots on a CurveReference
         self._spec = np.zeros((n, 0))  # their curve_spec rows (zero-padded), grown on demand
         self._unset = n  # robots that never had a trajectory
-        self.width = max(WINDOW_ROWS if rows is None else rows, span + 2)
+        self.width = span + 1 + max(1, REFILL_ROWS if rows is None else rows)
         self._own: np.ndarray | None = np.zeros((n, self.width, N_COLUMNS))
         self._common: np.ndarray | None = None  # (L, 7) when every robot follows one table
         self._view: np.ndarray | None = None
@@ -246,28 +255,35 @@ class ReferenceWindow:
                 anything changed).
         """
         heads: dict[int, tuple[Reference, np.ndarray | None]] = {}
+        specs: dict[int, np.ndarray] = {}  # id(trajectory) -> its spec row (curves)
         for trajectory in trajectories:  # sample (and check) every new table first
             key = id(trajectory)
             if key not in heads:
                 shared = self._shared.get(key)
-                ref = shared[0] if shared else self._new_reference(trajectory)
-                head = None if isinstance(ref, CurveReference) else ref.rows(0, self.width)
-                heads[key] = (ref, head)
-        self._curve_heads(heads)
+                spec = curve_spec(trajectory) if self.curves else None
+                if spec is not None:
+                    ref: Reference = shared[0] if shared else CurveReference(trajectory, self.dt)
+                    specs[key] = spec
+                    heads[key] = (ref, None)  # (evaluated below, all curves in one call)
+                else:
+                    ref = shared[0] if shared else ReferenceTable(
+                        trajectory, self.dt, self.chunk, keep=2, first=self.first)  # fmt: skip
+                    heads[key] = (ref, ref.rows(0, self.width))
+        packed = self._curve_heads(heads, specs)
         if self._own is None and any(
             heads[id(t)][0] is not self._common_ref() for t in trajectories
         ):
             self._materialize()
         for i, trajectory in zip(robots, trajectories, strict=True):
-            ref, head = heads[id(trajectory)]
+            key = id(trajectory)
+            ref, head = heads[key]
             self._release(i)
-            table, users = self._shared.get(id(trajectory), (ref, 0))
-            self._shared[id(trajectory)] = (table, users + 1)
+            table, users = self._shared.get(key, (ref, 0))
+            self._shared[key] = (table, users + 1)
             self.references[i] = ref
-            self._curve[i] = isinstance(ref, CurveReference)
-            if isinstance(ref, CurveReference):
-                self._spec[i, : ref.spec.shape[0]] = ref.spec
-                self._spec[i, ref.spec.shape[0] :] = 0.0
+            self._curve[i] = key in specs
+            if key in specs:
+                self._spec[i] = packed[key]
             if self._own is not None:
                 self._own[i] = head  # steps 0 .. W - 1 in rows 0 .. W - 1
             self.step[i] = 0
@@ -275,38 +291,36 @@ class ReferenceWindow:
         if self._own is not None and self._unset == 0 and len(self._shared) == 1:
             self._share()
 
-    def _new_reference(self, trajectory: Trajectory) -> Reference:
-        spec = curve_spec(trajectory) if self.curves else None
-        if spec is None:
-            return ReferenceTable(trajectory, self.dt, self.chunk, keep=2, first=self.first)
-        return CurveReference(trajectory, self.dt, spec)
+    def _curve_heads(
+        self, heads: dict[int, tuple[Reference, np.ndarray | None]], specs: dict[int, np.ndarray]
+    ) -> dict[int, np.ndarray]:
+        """Evaluate the first rows of every curve of ``heads`` in one kernel call.
 
-    def _curve_heads(self, heads: dict[int, tuple[Reference, np.ndarray | None]]) -> None:
-        """Evaluate the first rows of every new curve of ``heads`` in one kernel call."""
-        keys = [key for key, (_, head) in heads.items() if head is None]
-        if not keys:
-            return
-        curves = [heads[key][0] for key in keys]
-        specs = [ref.spec for ref in curves if isinstance(ref, CurveReference)]
-        width = max(spec.shape[0] for spec in specs)
+        Returns each curve's spec row padded to the window's spec width.
+        """
+        if not specs:
+            return {}
+        width = max(spec.shape[0] for spec in specs.values())
         if width > self._spec.shape[1]:
             self._spec = np.pad(self._spec, ((0, 0), (0, width - self._spec.shape[1])))
-        packed = np.zeros((len(specs), width))
-        for k, spec in enumerate(specs):
-            packed[k, : spec.shape[0]] = spec
-        rows = np.empty((len(specs), self.width, N_COLUMNS))
-        index = np.arange(len(specs))
-        zero, stop = np.zeros(len(specs), dtype=np.int64), np.full(len(specs), self.width)
+        keys = list(specs)
+        packed = np.zeros((len(keys), self._spec.shape[1]))
+        for k, key in enumerate(keys):
+            packed[k, : specs[key].shape[0]] = specs[key]
+        rows = np.empty((len(keys), self.width, N_COLUMNS))
+        index = np.arange(len(keys))
+        zero, stop = np.zeros(len(keys), dtype=np.int64), np.full(len(keys), self.width)
         if fill_rows(packed, index, zero, stop, self.dt, rows):
             one = (zero[:1], stop[:1], self.dt, rows)
-            bad = next(ref.trajectory for k, ref in enumerate(curves)
+            bad = next(heads[key][0].trajectory for k, key in enumerate(keys)
                        if fill_rows(packed, index[k : k + 1], *one))  # fmt: skip
             raise ValueError(
                 f"trajectory {bad!r} returned non-finite values "
                 "or a non-positive reference speed v_r (must be > 0)"
             )
-        for key, ref, head in zip(keys, curves, rows, strict=True):
-            heads[key] = (ref, head)
+        for key, head in zip(keys, rows, strict=True):
+            heads[key] = (heads[key][0], head)
+        return dict(zip(keys, packed, strict=True))
 
     def _common_ref(self) -> Reference | None:
         """The table every robot follows (in shared mode)."""

@@ -121,6 +121,12 @@ class TrackingEnv(RobotEnv):
       changes impossible for the nominal robot (now at construction or ``reset``, not
       when they fire) and ``step`` after a failed ``reset``; memory stays bounded in
       episodes of any length (the render trail is kept only when rendering).
+    * v0, 2026-12-19: with ``randomize=True`` (``TrackingRandom-v0``) the built-in
+      families' references are evaluated by numba closed forms
+      (:mod:`annav_gym.trajectories.kernel`) instead of numpy: the same episodes for
+      every seed, with reference rows equal to ``trajectory.sample`` to rounding (about
+      1e-15 relative), not bitwise. ``Tracking-v0`` (and so every benchmark record) is
+      unchanged, bitwise.
     """
 
     def __init__(

@@ -106,7 +106,7 @@ def test_window_with_curves_keeps_no_sampled_rows_and_reads_the_kernel_rows():
         np.testing.assert_array_equal(window.current(2), as_array(other.sample([k * DT, 1.0]))[0])
         step += 1
         window.advance()
-    assert window.references[0].nbytes == curve_spec(circle).nbytes
+    assert window.references[0].nbytes == 0  # (its spec row lives in the window)
 
 
 def test_window_without_curves_samples_every_family():

@@ -8,7 +8,7 @@ import pytest
 
 import annav_gym.envs.task as task_module
 from annav_gym.envs import TaskConfig, TrackingEnv
-from annav_gym.envs.reference import WINDOW_ROWS, ReferenceTable, ReferenceWindow
+from annav_gym.envs.reference import REFILL_ROWS, ReferenceTable, ReferenceWindow
 from annav_gym.trajectories import FigureEight, Line, RandomSmooth, as_array
 
 DT = 0.02
@@ -43,7 +43,7 @@ def test_window_rows_are_the_analytic_rows_bitwise():
         step += 1
         window.advance()
         steps_of += 1
-    assert window.table.shape == (3, WINDOW_ROWS, 7)  # never grew
+    assert window.table.shape == (3, span + 1 + REFILL_ROWS, 7)  # never grew
     assert all(len(r._chunks) <= r.keep for r in window.references if r is not None)
     assert window.references[0] is window.references[1]  # one trajectory, one table
 
@@ -85,9 +85,9 @@ def _long_rollout(steps):
 
 
 def test_long_episode_observations_do_not_depend_on_the_window(monkeypatch):
-    steps = 3000  # the default window is written over about every 14 steps
+    steps = 3000  # the default window is written over every REFILL_ROWS steps
     env, obs, refs = _long_rollout(steps)
-    assert env.task.table.shape == (1, WINDOW_ROWS, 7)  # bounded
+    assert env.task.table.shape == (1, env.task.span + 1 + REFILL_ROWS, 7)  # bounded
     np.testing.assert_array_equal(refs, analytic(env.config.make_trajectory(), steps + 1)[:, :3])
     small = functools.partial(ReferenceWindow, chunk=7, rows=1)  # rows written every step
     monkeypatch.setattr(task_module, "ReferenceWindow", small)

@@ -11,7 +11,7 @@ from annav_gym.envs import TrackingConfig
 from annav_gym.envs.core import TrackingCore
 from annav_gym.envs.episodes import EpisodeSource
 from annav_gym.envs.events import PerturbationRuntime
-from annav_gym.envs.reference import FIRST_CHUNK_ROWS, WINDOW_ROWS, ReferenceTable, ReferenceWindow
+from annav_gym.envs.reference import FIRST_CHUNK_ROWS, REFILL_ROWS, ReferenceTable, ReferenceWindow
 from annav_gym.perturbations import Perturbations, Push, SensorNoise
 from annav_gym.trajectories import RANDOM_FAMILIES, Line, as_array
 from annav_gym.vector import TrackingVectorEnv
@@ -166,7 +166,7 @@ def test_references_are_shared_per_trajectory_and_memory_stays_bounded():
         step += 1
         window.advance()
         peak = max(peak, window.nbytes)
-    assert window.table.shape == (n, WINDOW_ROWS, 7)
+    assert window.table.shape == (n, span + 1 + REFILL_ROWS, 7)
     distinct = {id(r) for r in window.references}
     assert len(window._shared) == len(distinct) <= n // 2 + 1  # one table per trajectory
     # each table holds at most two 1024-row chunks, whatever the episode lengths
