@@ -52,6 +52,9 @@ def validate_perturbations(
     return perturbations
 
 
+_NO_CHANGES: list[tuple[float, RobotParams]] = []  # (shared, never appended to)
+
+
 class PerturbationRuntime:
     """Per-robot perturbation state of N robots.
 
@@ -87,9 +90,12 @@ class PerturbationRuntime:
         self._push_rows: np.ndarray | None = None  # flatnonzero(_has_push), when known
         self._is_noisy = np.zeros(n, dtype=bool)
         self._noisy_rows: np.ndarray | None = None
-        # noise drawn ahead in blocks of noise_block observations (see draw_noise)
+        # noise drawn ahead in blocks of noise_block observations (see draw_noise), kept
+        # for the noisy robots only: robot i's block is _ahead[_slot[i]]
         self.noise_block = noise_block
-        self._ahead = np.zeros((n, noise_block, 5)) if noise_block > 1 else np.zeros((n, 0, 5))
+        self._ahead = np.zeros((0, noise_block, 5))
+        self._slot = np.full(n, -1, dtype=np.int64)
+        self._free: list[int] = []  # slots of _ahead no robot holds
         self._cursor = np.full(n, noise_block, dtype=np.int64)
         self._block_state: list[dict | None] = [None] * n
 
@@ -120,6 +126,8 @@ class PerturbationRuntime:
             raise RuntimeError(f"settle robot {i}'s generator before drawing its next episode")
         self.rngs[i] = rng
         self.changes[i] = [(c.time_s, c.offsets.apply(self.nominal)) for c in perturbations.changes]
+        if not self.changes[i]:
+            self.changes[i] = _NO_CHANGES
         (self._changing.add if self.changes[i] else self._changing.discard)(i)
         pushes = perturbations.pushes
         if len(pushes) > self.push_window.shape[1]:
@@ -154,6 +162,8 @@ class PerturbationRuntime:
             (self.noisy.add if noise.active else self.noisy.discard)(i)
             self._is_noisy[i] = noise.active
             self._noisy_rows = None
+            if self.noise_block > 1:
+                self._hold_block(i, noise.active)
         delay = perturbations.actuation_delay_steps
         if delay != self.delay[i]:
             self._n_delayed += int(delay > 0) - int(self.delay[i] > 0)
@@ -163,6 +173,19 @@ class PerturbationRuntime:
             if not self.delay_line.shape[1]:
                 self.delay_line = np.zeros((self.n, MAX_DELAY_STEPS + 1, 2))
             self.delay_line[i] = 0.0
+
+    def _hold_block(self, i: int, noisy: bool) -> None:
+        """Give robot ``i`` a slot for its noise block, or take it back (it was settled)."""
+        if not noisy:
+            self._free.append(int(self._slot[i]))
+            self._slot[i] = -1
+            return
+        if not self._free:  # grow geometrically: a batch of resets adds many at once
+            held = self._ahead.shape[0]
+            grow = max(8, held)
+            self._ahead = np.concatenate((self._ahead, np.zeros((grow, self.noise_block, 5))))
+            self._free.extend(range(held + grow - 1, held - 1, -1))
+        self._slot[i] = self._free.pop()
 
     def apply_due(
         self,
@@ -240,9 +263,9 @@ class PerturbationRuntime:
         for i in rows[cursor[rows] >= block]:
             rng = self.rngs[i]
             self._block_state[i] = rng.bit_generator.state
-            self._ahead[i] = rng.normal(0.0, 1.0, (block, 5))
+            self._ahead[self._slot[i]] = rng.normal(0.0, 1.0, (block, 5))
             cursor[i] = 0
-        self.noise[rows] = self._ahead[rows, cursor[rows]] * self.noise_std[rows]
+        self.noise[rows] = self._ahead[self._slot[rows], cursor[rows]] * self.noise_std[rows]
         cursor[rows] += 1
         return self.noise
 

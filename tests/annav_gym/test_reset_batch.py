@@ -99,6 +99,29 @@ def test_noise_drawn_ahead_is_the_noise_drawn_each_step_and_settles_the_generato
         assert a.normal() == b.normal()
 
 
+def test_noise_blocks_follow_robots_that_turn_noisy_and_quiet():
+    """Blocks live in slots held by the noisy robots only; slots are reused, never mixed up."""
+    n, block = 12, 5
+    ahead = PerturbationRuntime(n, TrackingConfig().nominal, DT, noise_block=block)
+    each = PerturbationRuntime(n, TrackingConfig().nominal, DT)
+    levels = [Perturbations(), Perturbations(noise=SensorNoise(0.01, 0.02, 0.3))]
+    gens = {id(rt): [np.random.default_rng(i) for i in range(n)] for rt in (ahead, each)}
+    plan = np.random.default_rng(99)
+    for rt in (ahead, each):
+        for i in range(n):
+            rt.reset(i, levels[i % 2], gens[id(rt)][i])
+    for _ in range(200):
+        np.testing.assert_array_equal(ahead.draw_noise(), each.draw_noise())
+        ending = np.flatnonzero(plan.uniform(size=n) < 0.1)
+        ahead.settle(ending)
+        for i, level in zip(ending, plan.integers(2, size=len(ending)), strict=True):
+            for rt in (ahead, each):
+                rt.reset(int(i), levels[level], gens[id(rt)][i])
+        held = ahead._slot[ahead._slot >= 0]
+        assert len(set(held.tolist())) == len(held) == len(ahead.noisy)  # one slot each
+    assert ahead._ahead.shape[0] <= 2 * max(8, n)  # slots are reused, not grown per reset
+
+
 def test_reset_refuses_an_unsettled_generator():
     rt = PerturbationRuntime(1, TrackingConfig().nominal, DT, noise_block=4)
     rng = np.random.default_rng(0)
