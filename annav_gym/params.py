@@ -76,8 +76,9 @@ def evolve(params: _Params, **changes: object) -> _Params:
     if unknown:
         raise ValueError(f"{kind.__name__} has no field(s) {sorted(unknown)}")
     new = object.__new__(kind)
+    put = object.__setattr__
     for name in names:  # (attribute by attribute: Python then keeps them compactly)
-        object.__setattr__(new, name, changes[name] if name in changes else getattr(params, name))
+        put(new, name, changes[name] if name in changes else getattr(params, name))
     _validate(new, new._RULES, changes)
     new._cross_check()
     return new
@@ -384,6 +385,7 @@ class RobotParams:
         resistance_scale: float = 1.0,
         torque_constant_scale: float = 1.0,
         friction_scale: float = 1.0,
+        wheel_radius_scale: float = 1.0,
     ) -> RobotParams:
         """Return a perturbed copy (payload added at the centre of mass, motor wear, floor).
 
@@ -395,6 +397,7 @@ class RobotParams:
             resistance_scale: Factor on the armature resistance (motor wear: > 1).
             torque_constant_scale: Factor on Kt and Ke together (demagnetisation: < 1).
             friction_scale: Factor on the tyre-ground friction coefficient.
+            wheel_radius_scale: Factor on the wheel radius (tyre wear or pressure).
         """
         c = self.chassis
         extra_inertia = payload_inertia_kgm2 or c.yaw_inertia_kgm2 * payload_kg / c.mass_kg
@@ -408,8 +411,11 @@ class RobotParams:
             torque_constant_nm_per_a=m.torque_constant_nm_per_a * torque_constant_scale,
             back_emf_v_s_per_rad=m.back_emf_v_s_per_rad * torque_constant_scale,
         )
+        w = self.wheel
         wheel = evolve(
-            self.wheel, friction_coefficient=self.wheel.friction_coefficient * friction_scale
+            w,
+            friction_coefficient=w.friction_coefficient * friction_scale,
+            radius_m=w.radius_m * wheel_radius_scale,
         )
         return evolve(self, chassis=chassis, motor=motor, wheel=wheel)
 

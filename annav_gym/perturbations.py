@@ -12,7 +12,7 @@ import functools
 import math
 from dataclasses import dataclass, field
 
-from annav_gym.params import RobotParams, evolve
+from annav_gym.params import RobotParams
 
 
 def _finite(
@@ -73,17 +73,14 @@ class ParameterOffsets:
 @functools.lru_cache(maxsize=256)
 def _apply(offsets: ParameterOffsets, nominal: RobotParams) -> RobotParams:
     """Memoised :meth:`ParameterOffsets.apply` (both are frozen, hashable values)."""
-    true = nominal.with_changes(
+    return nominal.with_changes(
         payload_kg=offsets.payload_kg,
         payload_inertia_kgm2=offsets.payload_inertia_kgm2,
         resistance_scale=offsets.resistance_scale,
         torque_constant_scale=offsets.torque_constant_scale,
         friction_scale=offsets.friction_scale,
+        wheel_radius_scale=offsets.wheel_radius_scale,
     )
-    if offsets.wheel_radius_scale != 1.0:
-        wheel = evolve(true.wheel, radius_m=true.wheel.radius_m * offsets.wheel_radius_scale)
-        true = evolve(true, wheel=wheel)
-    return true
 
 
 _NO_OFFSETS = ParameterOffsets()
