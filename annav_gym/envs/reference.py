@@ -26,9 +26,16 @@ CHUNK_ROWS = 1024
 """Rows sampled at a time after the first chunk."""
 FIRST_CHUNK_ROWS = 256
 """Rows of a trajectory's first chunk (what a reset samples)."""
-REFILL_ROWS = 8
-"""Rows of each robot's ring window beyond the ``span + 1`` the kernel reads: the rows
-written at a time (see ReferenceWindow; 58 rows with the default 5 x 10-step preview)."""
+REFILL_ROWS = 56
+"""Rows of a robot's ring window beyond the ``span + 1`` the kernel reads, written at a
+time over the rows passed: a refill costs some 15 us of Python (a single env steps in
+about 40 us)."""
+COMPACT_REFILL_ROWS = 8
+"""The same in windows of at least :data:`COMPACT_MIN_ROBOTS` robots whose references are
+evaluated in the kernel (the randomised vector env): rows are cheap there, one refill
+serves many robots, and the state per robot counts (58-row windows with the default
+5 x 10-step preview)."""
+COMPACT_MIN_ROBOTS = 64
 
 
 class ReferenceTable:
@@ -177,8 +184,9 @@ class ReferenceWindow:
         span: Rows read beyond the current one (preview stride times preview points).
         chunk: Rows per sampled chunk (see :class:`ReferenceTable`; its first chunk has
             ``min(chunk, FIRST_CHUNK_ROWS)`` rows).
-        rows: Rows written at a time, ``W - span - 1`` (default :data:`REFILL_ROWS`;
-            at least 1).
+        rows: Rows written at a time, ``W - span - 1`` (at least 1; default
+            :data:`COMPACT_REFILL_ROWS` with ``curves`` and at least
+            :data:`COMPACT_MIN_ROBOTS` robots, else :data:`REFILL_ROWS`).
         curves: Evaluate the built-in families' references in the kernel
             (:class:`CurveReference`: no sampled rows kept, and the windows of many robots
             filled in one numba call) instead of sampling them with numpy. Their rows then
@@ -205,7 +213,9 @@ class ReferenceWindow:
         self._curve = np.zeros(n, dtype=bool)  # robots on a CurveReference
         self._spec = np.zeros((n, 0))  # their curve_spec rows (zero-padded), grown on demand
         self._unset = n  # robots that never had a trajectory
-        self.width = span + 1 + max(1, REFILL_ROWS if rows is None else rows)
+        compact = curves and n >= COMPACT_MIN_ROBOTS
+        refill = (COMPACT_REFILL_ROWS if compact else REFILL_ROWS) if rows is None else rows
+        self.width = span + 1 + max(1, refill)
         self._own: np.ndarray | None = np.zeros((n, self.width, N_COLUMNS))
         self._common: np.ndarray | None = None  # (L, 7) when every robot follows one table
         self._view: np.ndarray | None = None

@@ -5,7 +5,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from annav_gym.envs.reference import CurveReference, ReferenceTable, ReferenceWindow
+from annav_gym.envs.reference import (
+    COMPACT_MIN_ROBOTS,
+    COMPACT_REFILL_ROWS,
+    REFILL_ROWS,
+    CurveReference,
+    ReferenceTable,
+    ReferenceWindow,
+)
 from annav_gym.trajectories import RANDOM_FAMILIES, Circle, Lissajous, RoundedSquare, as_array
 from annav_gym.trajectories.kernel import curve_rows, curve_spec, fill_rows
 
@@ -91,6 +98,9 @@ def test_a_spec_without_speed_is_refused():
 def test_window_with_curves_keeps_no_sampled_rows_and_reads_the_kernel_rows():
     step = np.zeros(3, dtype=np.int64)
     window = ReferenceWindow(step, DT, span=10, curves=True)
+    assert window.table.shape == (3, 10 + 1 + REFILL_ROWS, 7)
+    many = ReferenceWindow(np.zeros(COMPACT_MIN_ROBOTS, dtype=np.int64), DT, 10, curves=True)
+    assert many.table.shape[1] == 10 + 1 + COMPACT_REFILL_ROWS  # (cheap rows, many robots)
     circle, square, other = Circle(radius=1.5), RoundedSquare(), Lissajous()
     window.set_trajectories([0, 1, 2], [circle, square, other])
     assert isinstance(window.references[0], CurveReference)
