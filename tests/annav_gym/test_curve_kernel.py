@@ -123,3 +123,25 @@ def test_window_without_curves_samples_every_family():
     window = ReferenceWindow(np.zeros(1, dtype=np.int64), DT, span=10)
     window.set_trajectory(0, Circle())
     assert isinstance(window.references[0], ReferenceTable)
+
+
+def test_curves_shared_by_every_robot_then_left_for_own_windows():
+    n, span = 6, 10
+    step = np.zeros(n, dtype=np.int64)
+    window = ReferenceWindow(step, DT, span, curves=True)
+    circle, square = Circle(radius=2.0), RoundedSquare()
+    window.set_trajectories(range(n), [circle] * n)
+    assert window.shared  # one common table of the one curve
+    for k in range(400):
+        if k == 250:  # a robot takes another curve: every robot gets its own window again
+            window.set_trajectory(3, square)
+        window.ensure()
+        for i in (0, 3):
+            curve = square if i == 3 and k >= 250 else circle
+            first = int(step[i])
+            np.testing.assert_array_equal(
+                window.ahead(i), curve_rows(curve_spec(curve), first, first + span + 1, DT)
+            )
+        step += 1
+        window.advance()
+    assert not window.shared
