@@ -28,8 +28,10 @@ randomisation (``annav/TrackingRandom-v0``), each drawing its own parameters wit
 The families of ``held_out.py`` (Lissajous, lane change) are never drawn for training: the
 test split of suite ``v2`` meets them first.
 Layout: ``base.py`` holds the sample, the protocol and
-:class:`ParametricCurve`; ``families.py`` the built-in curves; everything public is
-re-exported here, so import from ``annav_gym.trajectories``.
+:class:`ParametricCurve`; ``families.py`` the built-in curves; ``kernel.py`` the random
+families' closed forms in numba, with which ``annav/TrackingRandom-v0`` evaluates its
+references; everything public is re-exported here, so import from
+``annav_gym.trajectories``.
 """
 
 from __future__ import annotations
