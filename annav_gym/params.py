@@ -9,79 +9,25 @@ differential drive with two motorised wheels on one axle and a passive swivel ca
 Body frame: x forward, y to the left, origin at the axle midpoint (the point whose pose
 ``q = [x, y, theta]`` the tracking controller regulates).
 
-The default preset, :func:`pioneer_like`, is representative of the Pioneer 3-DX class of
-research robots (MobileRobots/Adept *Pioneer 3 Operations Manual*, 2006: 9 kg, 195 mm
-wheels, 12 V lead-acid supply, about 1.2 m/s top speed, rear caster), with DC-motor
-constants typical of the 12 V permanent-magnet gearmotors such robots use (Pittman
-GM9236 series datasheet class: R ~ 0.7 ohm, L ~ 0.7 mH, Kt = Ke ~ 0.023 N m/A). These are
-class-representative values, not a calibrated identification of one unit.
+The default preset, :func:`~annav_gym.presets.pioneer_like` (these defaults), is
+representative of the Pioneer 3-DX class of research robots (MobileRobots/Adept *Pioneer
+3 Operations Manual*, 2006: 9 kg, 195 mm wheels, 12 V lead-acid supply, about 1.2 m/s top
+speed, rear caster), with DC-motor constants typical of the 12 V permanent-magnet
+gearmotors such robots use (Pittman GM9236 series datasheet class: R ~ 0.7 ohm, L ~ 0.7 mH,
+Kt = Ke ~ 0.023 N m/A). These are class-representative values, not a calibrated
+identification of one unit.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
-from typing import ClassVar, TypeVar
+from typing import ClassVar
+
+from annav_gym.validation import NON_NEGATIVE, POSITIVE, Rule, check_range, evolve, validate_fields
 
 GRAVITY = 9.81
 """Standard gravity [m/s^2]."""
-
-
-def _check(
-    owner: object, name: str, low: float, high: float = math.inf, *, low_open: bool = True
-) -> None:
-    """Raise ``ValueError`` unless ``owner.name`` is finite and inside the range."""
-    value = getattr(owner, name)
-    ok = isinstance(value, (int, float)) and math.isfinite(value)
-    if ok:
-        ok = (value > low if low_open else value >= low) and value <= high
-    if not ok:
-        bracket = "(" if low_open else "["
-        raise ValueError(
-            f"{type(owner).__name__}.{name} must be a finite number in "
-            f"{bracket}{low}, {high}], got {value!r}"
-        )
-
-
-_Params = TypeVar("_Params", "ChassisParams", "WheelParams", "MotorParams", "RobotParams")
-Rule = tuple[float, float, bool]
-"""``(low, high, low_open)``: a finite number in ``(low, high]`` (``[low, high]`` if not open)."""
-_POSITIVE: Rule = (0.0, math.inf, True)
-_NON_NEGATIVE: Rule = (0.0, math.inf, False)
-
-
-def _validate(owner: object, rules: dict[str, Rule], names: Iterable[str] | None = None) -> None:
-    """Check fields ``names`` (default: every field with a rule) of ``owner`` by ``rules``."""
-    for name in rules if names is None else names:
-        rule = rules.get(name)
-        if rule is not None:
-            _check(owner, name, rule[0], rule[1], low_open=rule[2])
-
-
-def evolve(params: _Params, **changes: object) -> _Params:
-    """A copy of a validated params value with ``changes``, checking only what changed.
-
-    :func:`dataclasses.replace` would rebuild and re-validate every field (about 4 us per
-    object, 25 us for a perturbed robot); the fields that did not change were validated
-    when ``params`` was built. The changed fields are checked by the class's own rules,
-    then its cross-field checks run.
-
-    Raises:
-        ValueError: A changed field outside its range, or an unknown field.
-    """
-    kind = type(params)
-    names = kind.__dataclass_fields__
-    unknown = [key for key in changes if key not in names]
-    if unknown:
-        raise ValueError(f"{kind.__name__} has no field(s) {sorted(unknown)}")
-    new = object.__new__(kind)
-    put = object.__setattr__
-    for name in names:  # (attribute by attribute: Python then keeps them compactly)
-        put(new, name, changes[name] if name in changes else getattr(params, name))
-    _validate(new, new._RULES, changes)
-    new._cross_check()
-    return new
 
 
 @dataclass(frozen=True)
@@ -110,20 +56,20 @@ class ChassisParams:
     footprint_offset_m: float = -0.05
 
     _RULES: ClassVar[dict[str, Rule]] = {
-        "mass_kg": _POSITIVE,
-        "yaw_inertia_kgm2": _POSITIVE,
-        "length_m": _POSITIVE,
-        "width_m": _POSITIVE,
+        "mass_kg": POSITIVE,
+        "yaw_inertia_kgm2": POSITIVE,
+        "length_m": POSITIVE,
+        "width_m": POSITIVE,
         "caster_rolling_resistance": (0.0, 1.0, False),
     }
 
     def __post_init__(self) -> None:
-        _validate(self, self._RULES)
+        validate_fields(self, self._RULES)
         self._cross_check()
 
     def _cross_check(self) -> None:
         for name in ("com_offset_m", "caster_offset_m", "footprint_offset_m"):
-            _check(self, name, -self.length_m, self.length_m, low_open=False)
+            check_range(self, name, -self.length_m, self.length_m, low_open=False)
         if self.caster_offset_m == 0.0:
             raise ValueError("ChassisParams.caster_offset_m must be non-zero, got 0.0")
         share = self.com_offset_m / self.caster_offset_m
@@ -156,15 +102,15 @@ class WheelParams:
     rolling_resistance: float = 0.02
 
     _RULES: ClassVar[dict[str, Rule]] = {
-        "radius_m": _POSITIVE,
-        "track_m": _POSITIVE,
-        "inertia_kgm2": _POSITIVE,
+        "radius_m": POSITIVE,
+        "track_m": POSITIVE,
+        "inertia_kgm2": POSITIVE,
         "friction_coefficient": (0.0, 5.0, True),
         "rolling_resistance": (0.0, 1.0, False),
     }
 
     def __post_init__(self) -> None:
-        _validate(self, self._RULES)
+        validate_fields(self, self._RULES)
 
     def _cross_check(self) -> None:
         """No rule between fields."""
@@ -214,21 +160,21 @@ class MotorParams:
     current_limit_a: float = 4.2
 
     _RULES: ClassVar[dict[str, Rule]] = {
-        "resistance_ohm": _POSITIVE,
-        "inductance_h": _NON_NEGATIVE,
-        "torque_constant_nm_per_a": _POSITIVE,
-        "back_emf_v_s_per_rad": _POSITIVE,
-        "gear_ratio": _POSITIVE,
+        "resistance_ohm": POSITIVE,
+        "inductance_h": NON_NEGATIVE,
+        "torque_constant_nm_per_a": POSITIVE,
+        "back_emf_v_s_per_rad": POSITIVE,
+        "gear_ratio": POSITIVE,
         "gear_efficiency": (0.0, 1.0, True),
-        "rotor_inertia_kgm2": _NON_NEGATIVE,
-        "viscous_friction_nms": _NON_NEGATIVE,
-        "coulomb_friction_nm": _NON_NEGATIVE,
-        "voltage_max_v": _POSITIVE,
-        "current_limit_a": _POSITIVE,
+        "rotor_inertia_kgm2": NON_NEGATIVE,
+        "viscous_friction_nms": NON_NEGATIVE,
+        "coulomb_friction_nm": NON_NEGATIVE,
+        "voltage_max_v": POSITIVE,
+        "current_limit_a": POSITIVE,
     }
 
     def __post_init__(self) -> None:
-        _validate(self, self._RULES)
+        validate_fields(self, self._RULES)
 
     def _cross_check(self) -> None:
         """No rule between fields."""
@@ -429,59 +375,3 @@ class RobotParams:
         out["mechanical_time_constant_s"] = self.mechanical_time_constant_s
         out["electrical_time_constant_s"] = self.electrical_time_constant_s
         return out
-
-
-def pioneer_like() -> RobotParams:
-    """Pioneer 3-DX-class robot (9 kg, 195 mm wheels, 12 V); see the module docstring."""
-    return RobotParams()
-
-
-def small_lab_robot() -> RobotParams:
-    """A lighter 2.5 kg lab robot with 6 V motors (TurtleBot/e-puck-scale chassis, faster)."""
-    return RobotParams(
-        chassis=ChassisParams(
-            mass_kg=2.5,
-            yaw_inertia_kgm2=0.02,
-            length_m=0.22,
-            width_m=0.2,
-            com_offset_m=-0.02,
-            caster_offset_m=-0.08,
-            footprint_offset_m=-0.03,
-        ),
-        wheel=WheelParams(radius_m=0.035, track_m=0.16, inertia_kgm2=3e-5),
-        motor=MotorParams(
-            resistance_ohm=2.5,
-            inductance_h=1.0e-3,
-            torque_constant_nm_per_a=0.0072,
-            back_emf_v_s_per_rad=0.0072,
-            gear_ratio=30.0,
-            gear_efficiency=0.75,
-            rotor_inertia_kgm2=1.0e-6,
-            viscous_friction_nms=2e-4,
-            coulomb_friction_nm=2e-3,
-            voltage_max_v=6.0,
-            current_limit_a=0.6,  # 25 % of the 2.4 A stall current, as the default
-        ),
-        name="small_lab_robot",
-    )
-
-
-PRESETS = {"pioneer_like": pioneer_like, "small_lab_robot": small_lab_robot}
-"""Named robot presets (name -> factory)."""
-
-
-def make_robot(name: str | RobotParams) -> RobotParams:
-    """Return the preset called ``name`` (a ``RobotParams`` passes through).
-
-    ``ValueError`` lists the valid names.
-    """
-    if isinstance(name, RobotParams):
-        return name
-    if not isinstance(name, str):
-        raise ValueError(f"robot must be a preset name or RobotParams, got {name!r}")
-    try:
-        return PRESETS[name]()
-    except KeyError:
-        raise ValueError(
-            f"unknown robot preset {name!r}; valid presets: {sorted(PRESETS)}"
-        ) from None

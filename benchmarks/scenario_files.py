@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from annav_gym.envs.config import TrackingConfig
-from annav_gym.params import RobotParams, make_robot
+from annav_gym.params import RobotParams
 from annav_gym.perturbations import (
     ParameterChange,
     ParameterOffsets,
@@ -50,6 +50,7 @@ from annav_gym.perturbations import (
     Push,
     SensorNoise,
 )
+from annav_gym.presets import make_robot
 from benchmarks.scenario import Scenario
 
 SCENARIO_KEYS = ("name", "description", "tags", "steps", "seed_policy", "agent_overrides", "env")

@@ -22,9 +22,10 @@ import numpy as np
 from annav_gym.envs.events import validate_perturbations
 from annav_gym.envs.randomization import RandomizationConfig
 from annav_gym.envs.task import TaskConfig
-from annav_gym.params import RobotParams, make_robot
+from annav_gym.params import RobotParams
 from annav_gym.perturbations import ParameterOffsets, Perturbations
 from annav_gym.physics import Wall, validate_substeps
+from annav_gym.presets import make_robot
 from annav_gym.trajectories import Trajectory, make_trajectory
 
 
@@ -75,7 +76,7 @@ class TrackingConfig:
             object with ``sample(t) -> ReferenceSample``.
         trajectory_kwargs: Parameters of the named family (a misspelt one is an error;
             only with a family name). Stored as a read-only copy.
-        robot: A preset name of :data:`annav_gym.params.PRESETS` or :class:`RobotParams`:
+        robot: A preset name of :data:`annav_gym.presets.PRESETS` or :class:`RobotParams`:
             the nominal robot (what the encoders and controllers assume).
         perturbations: What every (non-randomised) episode does to the robot; every
             parameter set it asks for must be a valid robot.

@@ -127,7 +127,7 @@ class TrackingCore:
             generators nobody else draws from, and the owner calls ``events.settle``
             before it draws a robot's next episode).
         curves: Evaluate built-in reference families in the kernel (see
-            :class:`~annav_gym.envs.reference.ReferenceWindow`; the randomised envs).
+            :class:`~annav_gym.envs.window.ReferenceWindow`; the randomised envs).
     """
 
     def __init__(

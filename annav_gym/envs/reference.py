@@ -1,41 +1,32 @@
-"""Reference rows at the control instants, in bounded memory.
+"""Reference rows at the control instants: sampled in chunks, or evaluated in the kernel.
 
 A trajectory is sampled analytically at ``t_k = k * dt`` in aligned chunks of rows
 (:class:`ReferenceTable`: a short first chunk, so that an episode that ends early samples
 little, then chunks of ``chunk`` rows; a few recent chunks kept), one table per trajectory
-object, shared by every robot that follows it. Each robot's kernel reads a short window of
-those rows around its current step (:class:`ReferenceWindow`, re-based when the robot
-nears its end, robots on one table together). Memory therefore stays bounded however long
-an episode runs, and every row is exactly the float64 that ``trajectory.sample(k * dt)``
-gives within any batch of two or more times (the closed-form samples do not depend on how
-the times are batched; ``tests/annav_gym/test_reference.py`` checks every family).
+object, shared by every robot that follows it. A built-in random family can instead be
+evaluated from its parameter row by the numba closed forms (:class:`CurveReference`,
+nothing stored). Each robot's kernel reads a short ring window of those rows around its
+current step (:class:`~annav_gym.envs.window.ReferenceWindow`). Memory therefore stays
+bounded however long an episode runs, and every sampled row is exactly the float64 that
+``trajectory.sample(k * dt)`` gives within any batch of two or more times (the
+closed-form samples do not depend on how the times are batched;
+``tests/annav_gym/test_reference.py`` checks every family).
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
-from collections.abc import Sequence
 
 import numpy as np
 
 from annav_gym.trajectories import REFERENCE_COLUMNS, Trajectory, as_array
-from annav_gym.trajectories.kernel import curve_rows, curve_spec, fill_rows
+from annav_gym.trajectories.kernel import curve_rows, curve_spec
 
 N_COLUMNS = len(REFERENCE_COLUMNS)
 CHUNK_ROWS = 1024
 """Rows sampled at a time after the first chunk."""
 FIRST_CHUNK_ROWS = 256
 """Rows of a trajectory's first chunk (what a reset samples)."""
-REFILL_ROWS = 56
-"""Rows of a robot's ring window beyond the ``span + 1`` the kernel reads, written at a
-time over the rows passed: a refill costs some 15 us of Python (a single env steps in
-about 40 us)."""
-COMPACT_REFILL_ROWS = 8
-"""The same in windows of at least :data:`COMPACT_MIN_ROBOTS` robots whose references are
-evaluated in the kernel (the randomised vector env): rows are cheap there, one refill
-serves many robots, and the state per robot counts (58-row windows with the default
-5 x 10-step preview)."""
-COMPACT_MIN_ROBOTS = 64
 
 
 class ReferenceTable:
@@ -157,280 +148,3 @@ class CurveReference:
 
 
 Reference = ReferenceTable | CurveReference
-
-
-class ReferenceWindow:
-    """N robots' reference rows packed into one ``(N, W, 7)`` ring table for the kernel.
-
-    Robot ``i``'s reference at control step ``k`` sits in row ``k % W`` of its window. At
-    step ``step[i]`` (the task's clock, shared) the kernel reads the rows of steps
-    ``step[i] .. step[i] + span`` (current step and preview), so a window holds the rows
-    of ``W`` consecutive steps from at most the current one: when a robot is within
-    ``span`` rows of its last held step, the rows up to ``step[i] + W - 1`` are written
-    over the ones it has passed. Each row is thus computed once (not again at every
-    re-basing), and ``W`` need only be a little above ``span + 1``.
-
-    When every robot follows one trajectory (a fixed-reference vector env), the robots
-    need no windows of their own: :attr:`table` is then one ``(L, 7)`` array of that
-    trajectory's rows ``0 .. L - 1`` seen by every robot (a read-only broadcast view),
-    extended as the robots advance (``L`` stays above every ``step + span``, so
-    ``k % L = k``), and the memory per robot does not grow with N. Any other trajectory
-    brings back the per-robot windows.
-
-    Args:
-        step: (N,) int64 control steps since each robot's reset; the caller owns it and
-            updates it in place (then calls :meth:`advance`).
-        dt: Control period [s].
-        span: Rows read beyond the current one (preview stride times preview points).
-        chunk: Rows per sampled chunk (see :class:`ReferenceTable`; its first chunk has
-            ``min(chunk, FIRST_CHUNK_ROWS)`` rows).
-        rows: Rows written at a time, ``W - span - 1`` (at least 1; default
-            :data:`COMPACT_REFILL_ROWS` with ``curves`` and at least
-            :data:`COMPACT_MIN_ROBOTS` robots, else :data:`REFILL_ROWS`).
-        curves: Evaluate the built-in families' references in the kernel
-            (:class:`CurveReference`: no sampled rows kept, and the windows of many robots
-            filled in one numba call) instead of sampling them with numpy. Their rows then
-            agree with ``trajectory.sample`` to rounding, not bitwise; other trajectories
-            are sampled as before. The randomised env uses it; the fixed-reference env,
-            whose rows the benchmark's records hold, does not.
-    """
-
-    def __init__(
-        self,
-        step: np.ndarray,
-        dt: float,
-        span: int,
-        chunk: int = CHUNK_ROWS,
-        rows: int | None = None,
-        curves: bool = False,
-    ) -> None:
-        n = step.shape[0]
-        self.n, self.step, self.dt, self.span, self.chunk = n, step, dt, span, chunk
-        self.first = min(chunk, FIRST_CHUNK_ROWS)
-        self.references: list[Reference | None] = [None] * n
-        self._shared: dict[int, tuple[Reference, int]] = {}  # id(trajectory) -> (table, users)
-        self.curves = curves
-        self._curve = np.zeros(n, dtype=bool)  # robots on a CurveReference
-        self._spec = np.zeros((n, 0))  # their curve_spec rows (zero-padded), grown on demand
-        self._unset = n  # robots that never had a trajectory
-        compact = curves and n >= COMPACT_MIN_ROBOTS
-        refill = (COMPACT_REFILL_ROWS if compact else REFILL_ROWS) if rows is None else rows
-        self.width = span + 1 + max(1, refill)
-        self._own: np.ndarray | None = np.zeros((n, self.width, N_COLUMNS))
-        self._common: np.ndarray | None = None  # (L, 7) when every robot follows one table
-        self._view: np.ndarray | None = None
-        self.held = np.full(n, self.width, dtype=np.int64)  # steps below it are written
-        self.slack = self.width  # <= min(held - step): rows left before a refill is due
-
-    @property
-    def table(self) -> np.ndarray:
-        """(N, W, 7) rows the kernel reads (a read-only broadcast when all share one table)."""
-        if self._own is not None:
-            return self._own
-        if self._view is None:
-            assert self._common is not None
-            self._view = np.broadcast_to(self._common, (self.n, *self._common.shape))
-        return self._view
-
-    def __getstate__(self) -> dict:
-        """State without the cached broadcast view (rebuilt on demand)."""
-        return {**self.__dict__, "_view": None}
-
-    @property
-    def shared(self) -> bool:
-        """Whether every robot reads one common table (see the class doc)."""
-        return self._own is None
-
-    def ahead(self, i: int) -> np.ndarray:
-        """Robot ``i``'s rows of steps ``step[i] .. step[i] + span``, as the kernel reads them."""
-        width = self.table.shape[1]
-        return self.table[i, (int(self.step[i]) + np.arange(self.span + 1)) % width]
-
-    def current(self, i: int) -> np.ndarray:
-        """Robot ``i``'s reference row at its current step (a view)."""
-        return self.table[i, int(self.step[i]) % self.table.shape[1]]
-
-    def set_trajectory(self, i: int, trajectory: Trajectory) -> None:
-        """Robot ``i`` follows ``trajectory`` from step 0 (robots on one object share it).
-
-        The caller sets ``step[i] = 0`` (before or after).
-        """
-        self.set_trajectories([i], [trajectory])
-
-    def set_trajectories(self, robots: Sequence[int], trajectories: Sequence[Trajectory]) -> None:
-        """Robots ``robots[k]`` follow ``trajectories[k]`` from step 0, in one batch.
-
-        Raises:
-            ValueError: A trajectory gives non-finite rows or ``v_r <= 0`` (checked before
-                anything changed).
-        """
-        heads: dict[int, tuple[Reference, np.ndarray | None]] = {}
-        specs: dict[int, np.ndarray] = {}  # id(trajectory) -> its spec row (curves)
-        for trajectory in trajectories:  # sample (and check) every new table first
-            key = id(trajectory)
-            if key not in heads:
-                shared = self._shared.get(key)
-                spec = curve_spec(trajectory) if self.curves else None
-                if spec is not None:
-                    ref: Reference = shared[0] if shared else CurveReference(trajectory, self.dt)
-                    specs[key] = spec
-                    heads[key] = (ref, None)  # (evaluated below, all curves in one call)
-                else:
-                    ref = shared[0] if shared else ReferenceTable(
-                        trajectory, self.dt, self.chunk, keep=2, first=self.first)  # fmt: skip
-                    heads[key] = (ref, ref.rows(0, self.width))
-        packed = self._curve_heads(heads, specs)
-        if self._own is None and any(
-            heads[id(t)][0] is not self._common_ref() for t in trajectories
-        ):
-            self._materialize()
-        for i, trajectory in zip(robots, trajectories, strict=True):
-            key = id(trajectory)
-            ref, head = heads[key]
-            self._release(i)
-            table, users = self._shared.get(key, (ref, 0))
-            self._shared[key] = (table, users + 1)
-            self.references[i] = ref
-            self._curve[i] = key in specs
-            if key in specs:
-                self._spec[i] = packed[key]
-            if self._own is not None:
-                self._own[i] = head  # steps 0 .. W - 1 in rows 0 .. W - 1
-            self.step[i] = 0
-            self.held[i] = self.width  # (slack stays a lower bound: good enough)
-        if self._own is not None and self._unset == 0 and len(self._shared) == 1:
-            self._share()
-
-    def _curve_heads(
-        self, heads: dict[int, tuple[Reference, np.ndarray | None]], specs: dict[int, np.ndarray]
-    ) -> dict[int, np.ndarray]:
-        """Evaluate the first rows of every curve of ``heads`` in one kernel call.
-
-        Returns each curve's spec row padded to the window's spec width.
-        """
-        if not specs:
-            return {}
-        width = max(spec.shape[0] for spec in specs.values())
-        if width > self._spec.shape[1]:
-            self._spec = np.pad(self._spec, ((0, 0), (0, width - self._spec.shape[1])))
-        keys = list(specs)
-        packed = np.zeros((len(keys), self._spec.shape[1]))
-        for k, key in enumerate(keys):
-            packed[k, : specs[key].shape[0]] = specs[key]
-        rows = np.empty((len(keys), self.width, N_COLUMNS))
-        index = np.arange(len(keys))
-        zero, stop = np.zeros(len(keys), dtype=np.int64), np.full(len(keys), self.width)
-        if fill_rows(packed, index, zero, stop, self.dt, rows):
-            one = (zero[:1], stop[:1], self.dt, rows)
-            bad = next(heads[key][0].trajectory for k, key in enumerate(keys)
-                       if fill_rows(packed, index[k : k + 1], *one))  # fmt: skip
-            raise ValueError(
-                f"trajectory {bad!r} returned non-finite values "
-                "or a non-positive reference speed v_r (must be > 0)"
-            )
-        for key, head in zip(keys, rows, strict=True):
-            heads[key] = (heads[key][0], head)
-        return dict(zip(keys, packed, strict=True))
-
-    def _common_ref(self) -> Reference | None:
-        """The table every robot follows (in shared mode)."""
-        return next(iter(self._shared.values()))[0] if len(self._shared) == 1 else None
-
-    def _share(self) -> None:
-        """Switch to one common table, if it is smaller than the robots' windows together."""
-        ref = self._common_ref()
-        assert ref is not None
-        length = int(self.step.max()) + self.width
-        if 2 * length >= self.n * self.width:
-            return
-        self._common = ref.rows(0, length)
-        self._own, self._view = None, None
-        self.slack = length - int(self.step.max())
-
-    def _materialize(self) -> None:
-        """Leave shared mode: every robot gets its own window again, written now."""
-        self._own = np.zeros((self.n, self.width, N_COLUMNS))
-        self._common, self._view = None, None
-        self.held[:] = self.step  # every window is due: written below
-        self.refill()
-
-    def _release(self, i: int) -> None:
-        """Robot ``i`` stops following its trajectory (its table goes with the last user)."""
-        ref = self.references[i]
-        if ref is None:
-            self._unset -= 1
-            return
-        key = id(ref.trajectory)
-        table, users = self._shared[key]
-        if users <= 1:
-            del self._shared[key]
-        else:
-            self._shared[key] = (table, users - 1)
-        self.references[i] = None
-
-    def advance(self) -> None:
-        """Note that every robot's step moved on by one."""
-        self.slack -= 1
-
-    def ensure(self) -> None:
-        """Write the rows of the robots that would read past what their window holds."""
-        if self.slack <= self.span:
-            self.refill()
-
-    def refill(self) -> None:
-        """Write, over the rows passed, the rows of every window within ``span`` of its end.
-
-        Robots on one table are served by one read of the rows they need. In shared mode
-        the common table grows instead (or, grown beyond the robots' windows, is left).
-        """
-        if self._common is not None:
-            top = int(self.step.max())
-            length = self._common.shape[0]
-            if top + self.span < length:
-                self.slack = length - top
-                return
-            grown = max(length + self.chunk, top + self.width)
-            if 2 * grown >= self.n * self.width:
-                self._materialize()
-                return
-            ref = self._common_ref()
-            assert ref is not None
-            self._common = np.concatenate((self._common, ref.rows(length, grown)))
-            self._view = None
-            self.slack = grown - top
-            return
-        own = self._own
-        assert own is not None
-        width, step, held = self.width, self.step, self.held
-        due = np.flatnonzero(held - step <= self.span)
-        if len(due):
-            starts, stops = held[due], step[due] + width
-            curve = self._curve[due]
-            if curve.any():
-                if fill_rows(self._spec, due[curve], starts[curve], stops[curve], self.dt, own):
-                    raise ValueError("a reference curve gave non-finite rows or v_r <= 0")
-            groups: dict[int, list[int]] = {}
-            for k in np.flatnonzero(~curve).tolist():
-                ref = self.references[due[k]]
-                if ref is not None:  # (a robot never reset reads its zero rows)
-                    groups.setdefault(id(ref), []).append(k)
-            for members in groups.values():
-                ref = self.references[due[members[0]]]
-                assert isinstance(ref, ReferenceTable)
-                low, high = int(starts[members].min()), int(stops[members].max())
-                # hold every chunk the group reads (no re-sampling from one step to the next)
-                ref.keep = max(ref.keep, ref._locate(high - 1)[0] - ref._locate(low)[0] + 1)
-                rows = ref.rows(low, high)
-                for k in members:
-                    first, last = int(starts[k]), int(stops[k])
-                    own[due[k], np.arange(first, last) % width] = rows[first - low : last - low]
-            held[due] = stops
-        self.slack = int((held - step).min())
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes held: the windows (or the common table) and every sampled chunk."""
-        own, common = self._own, self._common
-        held = own.nbytes if own is not None else (0 if common is None else common.nbytes)
-        tables = sum(ref.nbytes for ref, _ in self._shared.values())
-        return held + tables + self._spec.nbytes + self._curve.nbytes + self.held.nbytes

@@ -34,7 +34,8 @@ from annav_gym.envs.layout import (
     TERMS,
     VOLTS,
 )
-from annav_gym.envs.reference import Reference, ReferenceWindow
+from annav_gym.envs.reference import Reference
+from annav_gym.envs.window import ReferenceWindow
 from annav_gym.trajectories import Trajectory
 
 
@@ -301,7 +302,7 @@ class TrackingTask:
     """Owns the references, observation layout, reward and termination of N robots.
 
     The references of all robots are packed into one bounded ``(N, W, 7)`` window table
-    for the kernel (:class:`~annav_gym.envs.reference.ReferenceWindow`).
+    for the kernel (:class:`~annav_gym.envs.window.ReferenceWindow`).
 
     Args:
         n: Number of robots.

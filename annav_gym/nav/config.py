@@ -24,9 +24,10 @@ from annav_gym.envs.randomization import RandomizationConfig
 from annav_gym.nav.grid import robot_radius_m
 from annav_gym.nav.maps import DIFFICULTIES, NavMap
 from annav_gym.nav.sensor import RangeSensor
-from annav_gym.params import RobotParams, make_robot
+from annav_gym.params import RobotParams
 from annav_gym.perturbations import Perturbations
 from annav_gym.physics import validate_substeps
+from annav_gym.presets import make_robot
 
 
 def _number(owner: object, name: str, ok: Any, allowed: str) -> None:
@@ -72,7 +73,7 @@ class NavigationConfig:
     """Everything that defines a navigation environment (validated at construction).
 
     Attributes:
-        robot: A preset name of :data:`annav_gym.params.PRESETS` or :class:`RobotParams`
+        robot: A preset name of :data:`annav_gym.presets.PRESETS` or :class:`RobotParams`
             (the nominal robot: what the encoders and controllers assume).
         perturbations: What every (non-randomised) episode does to the robot (payload,
             motor wear, friction, pose/encoder noise, pushes, delay).

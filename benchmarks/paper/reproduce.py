@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from agents.kanayama import lyapunov_paper_dot
-from annav_gym.params import pioneer_like
+from annav_gym.presets import pioneer_like
 from benchmarks.paper.plots import FIGURES, case_label, write_figures
 from benchmarks.paper.run import (
     CASES,

@@ -32,7 +32,7 @@ STAGES = (
     ("annav_gym.physics.world", "DiffDriveWorld", "step", "  world step"),
     ("annav_gym.envs.core", "TrackingCore", "observe", "observe"),
     ("annav_gym.envs.events", "PerturbationRuntime", "draw_noise", "  sensor noise"),
-    ("annav_gym.envs.reference", "ReferenceWindow", "refill", "  reference rows"),
+    ("annav_gym.envs.window", "ReferenceWindow", "refill", "  reference rows"),
     ("annav_gym.envs.core", "TrackingCore", "info_batch", "info"),
 )
 

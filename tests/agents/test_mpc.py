@@ -13,7 +13,7 @@ from agents.mpc_model import ModeModel
 from agents.pid import PIDGains
 from agents.preview import reference_horizon
 from annav_gym.envs.config import TrackingConfig
-from annav_gym.params import pioneer_like
+from annav_gym.presets import pioneer_like
 from benchmarks.episode import rollout
 from benchmarks.scenarios import Q0_A
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from agents.pid import LoopGains, PIDGains, VelocityPID
-from annav_gym.params import pioneer_like
+from annav_gym.presets import pioneer_like
 
 DT = 0.02
 

@@ -5,12 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from annav_gym.envs.reference import (
+from annav_gym.envs.reference import CurveReference, ReferenceTable
+from annav_gym.envs.window import (
     COMPACT_MIN_ROBOTS,
     COMPACT_REFILL_ROWS,
     REFILL_ROWS,
-    CurveReference,
-    ReferenceTable,
     ReferenceWindow,
 )
 from annav_gym.trajectories import RANDOM_FAMILIES, Circle, Lissajous, RoundedSquare, as_array

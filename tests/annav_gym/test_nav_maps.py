@@ -12,7 +12,7 @@ from scipy import ndimage
 from annav_gym.nav.grid import connected, occupancy_grid, robot_radius_m
 from annav_gym.nav.maps import DIFFICULTIES, NavMap, random_map
 from annav_gym.nav.shapes import Box, Circle, MovingCircle, Segment
-from annav_gym.params import make_robot
+from annav_gym.presets import make_robot
 
 
 def test_circle_distance_closed_form():

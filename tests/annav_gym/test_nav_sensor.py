@@ -12,7 +12,7 @@ import annav_gym  # noqa: F401  (registers the ids)
 from annav_gym.nav.maps import DIFFICULTIES, NavMap, random_map
 from annav_gym.nav.sensor import RangeSensor
 from annav_gym.nav.shapes import Box, Circle, Segment
-from annav_gym.params import make_robot
+from annav_gym.presets import make_robot
 
 ROBOT = make_robot("pioneer_like").chassis
 FRONT = ROBOT.footprint_offset_m + ROBOT.length_m / 2  # footprint front edge ahead of the axle

@@ -3,16 +3,9 @@ import math
 
 import pytest
 
-from annav_gym.params import (
-    ChassisParams,
-    MotorParams,
-    RobotParams,
-    WheelParams,
-    evolve,
-    make_robot,
-    pioneer_like,
-    small_lab_robot,
-)
+from annav_gym.params import ChassisParams, MotorParams, RobotParams, WheelParams
+from annav_gym.presets import make_robot, pioneer_like, small_lab_robot
+from annav_gym.validation import evolve
 
 
 @pytest.mark.parametrize("factory", [pioneer_like, small_lab_robot])

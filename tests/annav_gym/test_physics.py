@@ -5,9 +5,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from annav_gym.params import ChassisParams, pioneer_like
+from annav_gym.params import ChassisParams
 from annav_gym.physics import DiffDriveWorld, Wall, validate_substeps
 from annav_gym.physics.core import D
+from annav_gym.presets import pioneer_like
 
 DT = 0.01  # the env's default physics step
 

@@ -6,9 +6,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from annav_gym.params import ChassisParams, MotorParams, RobotParams, WheelParams, pioneer_like
+from annav_gym.params import ChassisParams, MotorParams, RobotParams, WheelParams
 from annav_gym.physics import DiffDriveWorld
 from annav_gym.physics.core import D
+from annav_gym.presets import pioneer_like
 
 LOSSES = ("energy_copper_j", "energy_friction_j", "energy_gear_j", "energy_numerical_j")
 

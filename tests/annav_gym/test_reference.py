@@ -8,7 +8,8 @@ import pytest
 
 import annav_gym.envs.task as task_module
 from annav_gym.envs import TaskConfig, TrackingEnv
-from annav_gym.envs.reference import REFILL_ROWS, ReferenceTable, ReferenceWindow
+from annav_gym.envs.reference import ReferenceTable
+from annav_gym.envs.window import REFILL_ROWS, ReferenceWindow
 from annav_gym.trajectories import FigureEight, Line, RandomSmooth, as_array
 
 DT = 0.02

@@ -11,12 +11,8 @@ from annav_gym.envs import TrackingConfig
 from annav_gym.envs.core import TrackingCore
 from annav_gym.envs.episodes import EpisodeSource
 from annav_gym.envs.events import PerturbationRuntime
-from annav_gym.envs.reference import (
-    FIRST_CHUNK_ROWS,
-    REFILL_ROWS,
-    ReferenceTable,
-    ReferenceWindow,
-)
+from annav_gym.envs.reference import FIRST_CHUNK_ROWS, ReferenceTable
+from annav_gym.envs.window import REFILL_ROWS, ReferenceWindow
 from annav_gym.perturbations import Perturbations, Push, SensorNoise
 from annav_gym.trajectories import RANDOM_FAMILIES, Line, as_array
 from annav_gym.vector import TrackingVectorEnv

@@ -1,0 +1,80 @@
+"""Field rules of the frozen parameter dataclasses, and :func:`evolve`, their checked copy.
+
+Each params class (:mod:`annav_gym.params`) lists its number fields' ranges in a
+``_RULES`` table of :data:`Rule` and its cross-field checks in ``_cross_check``; it checks
+both at construction (:func:`validate_fields`), and :func:`evolve` checks only what a copy
+changes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any, ClassVar, Protocol, TypeVar
+
+
+class Validated(Protocol):
+    """A frozen dataclass with a ``_RULES`` table and cross-field checks."""
+
+    _RULES: ClassVar[dict[str, tuple[float, float, bool]]]
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+
+    def _cross_check(self) -> None: ...
+
+
+def check_range(
+    owner: object, name: str, low: float, high: float = math.inf, *, low_open: bool = True
+) -> None:
+    """Raise ``ValueError`` unless ``owner.name`` is finite and inside the range."""
+    value = getattr(owner, name)
+    ok = isinstance(value, (int, float)) and math.isfinite(value)
+    if ok:
+        ok = (value > low if low_open else value >= low) and value <= high
+    if not ok:
+        bracket = "(" if low_open else "["
+        raise ValueError(
+            f"{type(owner).__name__}.{name} must be a finite number in "
+            f"{bracket}{low}, {high}], got {value!r}"
+        )
+
+
+_Params = TypeVar("_Params", bound="Validated")
+Rule = tuple[float, float, bool]
+"""``(low, high, low_open)``: a finite number in ``(low, high]`` (``[low, high]`` if not open)."""
+POSITIVE: Rule = (0.0, math.inf, True)
+NON_NEGATIVE: Rule = (0.0, math.inf, False)
+
+
+def validate_fields(
+    owner: object, rules: dict[str, Rule], names: Iterable[str] | None = None
+) -> None:
+    """Check fields ``names`` (default: every field with a rule) of ``owner`` by ``rules``."""
+    for name in rules if names is None else names:
+        rule = rules.get(name)
+        if rule is not None:
+            check_range(owner, name, rule[0], rule[1], low_open=rule[2])
+
+
+def evolve(params: _Params, **changes: object) -> _Params:
+    """A copy of a validated params value with ``changes``, checking only what changed.
+
+    :func:`dataclasses.replace` would rebuild and re-validate every field (about 4 us per
+    object, 25 us for a perturbed robot); the fields that did not change were validated
+    when ``params`` was built. The changed fields are checked by the class's own rules,
+    then its cross-field checks run.
+
+    Raises:
+        ValueError: A changed field outside its range, or an unknown field.
+    """
+    kind = type(params)
+    names = kind.__dataclass_fields__
+    unknown = [key for key in changes if key not in names]
+    if unknown:
+        raise ValueError(f"{kind.__name__} has no field(s) {sorted(unknown)}")
+    new = object.__new__(kind)
+    put = object.__setattr__
+    for name in names:  # (attribute by attribute: Python then keeps them compactly)
+        put(new, name, changes[name] if name in changes else getattr(params, name))
+    validate_fields(new, new._RULES, changes)
+    new._cross_check()
+    return new
