@@ -92,7 +92,7 @@ class Renderer(PygameWindow):
             self.screen = pygame.display.set_mode((_SIZE_PX, _SIZE_PX))
             self.clock = pygame.time.Clock()
         self.surface = pygame.Surface((_SIZE_PX, _SIZE_PX))
-        self._frame_key: Any = None
+        self._frame_ref: Any = None  # the reference framed (kept: ids get reused)
         self._font: Any = None
 
     def _frame(self, env: Any) -> None:
@@ -141,12 +141,12 @@ class Renderer(PygameWindow):
     def draw(self, env: Any) -> np.ndarray | None:
         """Render one frame; returns an (H, W, 3) uint8 array in ``rgb_array`` mode."""
         pg = self.pygame
-        key = id(env.core.task.references[self.robot])
+        ref = env.core.task.references[self.robot]
         if self.follow:
             self._follow(env)
-        elif key != self._frame_key:
+        elif ref is not self._frame_ref:
             self._frame(env)
-            self._frame_key = key
+            self._frame_ref = ref
         surf = self.surface
         surf.fill(_BG)
         if len(self.path_px) > 1:

@@ -53,3 +53,17 @@ def test_bad_view_options_are_rejected():
     env = gym.make("annav/Tracking-v0")
     with pytest.raises(ValueError, match="render_mode"):
         configure(env, overlay=True)
+
+
+def test_each_episode_is_drawn_with_its_own_reference_path():
+    """Episodes drawn after some that were not (their references freed, their ids free for
+    reuse) show the path of their own reference: the frame a new renderer draws."""
+    env = gym.make("annav/TrackingRandom-v0", render_mode="rgb_array")
+    base = env.unwrapped
+    for seed in range(150):
+        env.reset(seed=seed)
+        if seed % 3 == 0:  # two episodes not drawn in between
+            fresh = Renderer("rgb_array", base.metadata["render_fps"])
+            np.testing.assert_array_equal(env.render(), fresh.draw(base))
+            fresh.close()
+    env.close()
