@@ -8,6 +8,8 @@ changes.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from collections.abc import Iterable
 from typing import Any, ClassVar, Protocol, TypeVar
@@ -67,7 +69,7 @@ def evolve(params: _Params, **changes: object) -> _Params:
         ValueError: A changed field outside its range, or an unknown field.
     """
     kind = type(params)
-    names = kind.__dataclass_fields__
+    names = _field_names(kind)
     unknown = [key for key in changes if key not in names]
     if unknown:
         raise ValueError(f"{kind.__name__} has no field(s) {sorted(unknown)}")
@@ -75,6 +77,12 @@ def evolve(params: _Params, **changes: object) -> _Params:
     put = object.__setattr__
     for name in names:  # (attribute by attribute: Python then keeps them compactly)
         put(new, name, changes[name] if name in changes else getattr(params, name))
-    validate_fields(new, new._RULES, changes)
+    validate_fields(new, kind._RULES, changes)
     new._cross_check()
     return new
+
+
+@functools.cache
+def _field_names(kind: type) -> tuple[str, ...]:
+    """The dataclass fields of ``kind`` (not its class variables such as ``_RULES``)."""
+    return tuple(f.name for f in dataclasses.fields(kind))

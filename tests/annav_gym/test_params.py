@@ -108,6 +108,9 @@ def test_evolve_equals_replace_and_checks_what_changed():
         evolve(chassis, com_offset_m=-0.3)
     with pytest.raises(ValueError, match=r"no field\(s\) \['mas_kg'\]"):
         evolve(chassis, mas_kg=10.0)
+    with pytest.raises(ValueError, match=r"no field\(s\) \['_RULES'\]"):  # a class variable
+        evolve(WheelParams(), _RULES={}, radius_m=-1.0)
+    assert "_RULES" not in vars(evolve(WheelParams(), radius_m=0.1))
     assert chassis.mass_kg == 9.0  # (a copy: the original is untouched)
 
 
