@@ -214,7 +214,7 @@ class TrackingCore:
         actuate(self.events, self.world, u, self.task.step_index, self.n_substeps,
                 self._set_true_robot)  # fmt: skip
         self.task.step_index += 1
-        self.task.window.slack -= 1  # (ReferenceWindow.advance, inlined)
+        self.task.window.advance()
 
     def observe(self, redraw: Sequence[int] | None = None) -> np.ndarray:
         """(N, D) float32 observations; fills the task's outputs (reward, errors, info).

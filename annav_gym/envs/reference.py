@@ -79,10 +79,7 @@ class ReferenceTable:
         t = np.arange(start, stop) * self.dt
         rows = as_array(self.trajectory.sample(t))
         if not np.all(np.isfinite(rows)) or np.any(rows[:, 3] <= 0):
-            raise ValueError(
-                f"trajectory {self.trajectory!r} returned non-finite values "
-                "or a non-positive reference speed v_r (must be > 0)"
-            )
+            raise bad_rows(self.trajectory)
         self._chunks[c] = rows
         if len(self._chunks) > self.keep:
             self._chunks.popitem(last=False)
@@ -111,35 +108,56 @@ class ReferenceTable:
         return sum(rows.nbytes for rows in self._chunks.values())
 
 
+def bad_rows(trajectory: object) -> ValueError:
+    """The error for a trajectory whose rows are non-finite or have ``v_r <= 0``."""
+    return ValueError(
+        f"trajectory {trajectory!r} returned non-finite values "
+        "or a non-positive reference speed v_r (must be > 0)"
+    )
+
+
 class CurveReference:
     """A built-in family's reference evaluated from its parameter row, never stored.
 
     For a trajectory whose :func:`~annav_gym.trajectories.kernel.curve_spec` is not
     ``None``: the interface of :class:`ReferenceTable` that the window and the renderer
     use (``rows``, ``nbytes``), with rows from the numba closed forms
-    (:func:`~annav_gym.trajectories.kernel.fill_rows`, equal to ``trajectory.sample`` to
-    rounding).
+    (:func:`~annav_gym.trajectories.kernel.curve_rows`, equal to ``trajectory.sample``
+    to rounding; the window fills many robots' rows at once with
+    :func:`~annav_gym.trajectories.kernel.fill_rows`).
 
     Args:
-        trajectory: The trajectory (a built-in family: its ``curve_spec`` is not ``None``).
+        trajectory: The trajectory: a built-in family, whose ``curve_spec`` is not ``None``.
         dt: Control period [s].
+        spec: Its ``curve_spec`` row, if the caller has it (else computed here).
+
+    Raises:
+        ValueError: ``trajectory`` is not a built-in family the kernel evaluates.
     """
 
     __slots__ = ("trajectory", "dt")
 
-    def __init__(self, trajectory: Trajectory, dt: float) -> None:
+    def __init__(self, trajectory: Trajectory, dt: float, spec: np.ndarray | None = None) -> None:
+        if spec is None and curve_spec(trajectory) is None:
+            raise ValueError(
+                f"CurveReference needs a built-in random family (exact type), got {trajectory!r}"
+            )
         self.trajectory, self.dt = trajectory, dt
 
     @property
     def spec(self) -> np.ndarray:
         """The trajectory's ``curve_spec`` row (built anew: the window keeps its own copy)."""
         spec = curve_spec(self.trajectory)
-        assert spec is not None
+        if spec is None:  # (checked at construction; a trajectory is frozen)
+            raise ValueError(f"{self.trajectory!r} is not a built-in random family")
         return spec
 
     def rows(self, start: int, stop: int) -> np.ndarray:
         """Rows ``start .. stop - 1`` as a new (stop - start, 7) array."""
-        return curve_rows(self.spec, start, stop, self.dt)
+        try:
+            return curve_rows(self.spec, start, stop, self.dt)
+        except ValueError:
+            raise bad_rows(self.trajectory) from None
 
     @property
     def nbytes(self) -> int:

@@ -346,7 +346,7 @@ class TrackingTask:
 
     @property
     def references(self) -> list[Reference | None]:
-        """Each robot's sampled reference (robots on one trajectory object share one)."""
+        """Each robot's reference table or kernel-evaluated curve (shared per trajectory)."""
         return self.window.references
 
     @property
@@ -396,8 +396,7 @@ class TrackingTask:
             u_prev: (N, 2) the command before.
         """
         window = self.window
-        if window.slack <= self.span:
-            window.refill()
+        window.ensure()
         obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
         observe(kin, wheel, noise, u_now, u_prev, window.table, self.step_index, self.const,
                 self.bound, obs, self.out)  # fmt: skip

@@ -21,6 +21,7 @@ from annav_gym.envs.reference import (
     CurveReference,
     Reference,
     ReferenceTable,
+    bad_rows,
 )
 from annav_gym.trajectories import Trajectory
 from annav_gym.trajectories.kernel import curve_spec, fill_rows
@@ -35,6 +36,8 @@ evaluated in the kernel (the randomised vector env): rows are cheap there, one r
 serves many robots, and the state per robot counts (58-row windows with the default
 5 x 10-step preview)."""
 COMPACT_MIN_ROBOTS = 64
+MAX_KEEP_CHUNKS = 8
+"""Most chunks a sampled table holds for robots at steps far apart (beyond, it re-samples)."""
 
 
 class ReferenceWindow:
@@ -62,8 +65,9 @@ class ReferenceWindow:
         span: Rows read beyond the current one (preview stride times preview points).
         chunk: Rows per sampled chunk (see :class:`ReferenceTable`; its first chunk has
             ``min(chunk, FIRST_CHUNK_ROWS)`` rows).
-        rows: Rows written at a time, ``W - span - 1`` (at least 1; default
-            :data:`COMPACT_REFILL_ROWS` with ``curves`` and at least
+        rows: Rows of a ring beyond the ``span + 1`` the kernel reads, so
+            ``W = span + 1 + rows`` and a refill writes at least ``rows + 1`` rows (>= 1;
+            default :data:`COMPACT_REFILL_ROWS` with ``curves`` and at least
             :data:`COMPACT_MIN_ROBOTS` robots, else :data:`REFILL_ROWS`).
         curves: Evaluate the built-in families' references in the kernel
             (:class:`CurveReference`: no sampled rows kept, and the windows of many robots
@@ -71,6 +75,9 @@ class ReferenceWindow:
             agree with ``trajectory.sample`` to rounding, not bitwise; other trajectories
             are sampled as before. The randomised env uses it; the fixed-reference env,
             whose rows the benchmark's records hold, does not.
+
+    Raises:
+        ValueError: ``rows < 1``.
     """
 
     def __init__(
@@ -82,6 +89,8 @@ class ReferenceWindow:
         rows: int | None = None,
         curves: bool = False,
     ) -> None:
+        if rows is not None and rows < 1:
+            raise ValueError(f"ReferenceWindow rows must be >= 1, got {rows!r}")
         n = step.shape[0]
         self.n, self.step, self.dt, self.span, self.chunk = n, step, dt, span, chunk
         self.first = min(chunk, FIRST_CHUNK_ROWS)
@@ -93,7 +102,7 @@ class ReferenceWindow:
         self._unset = n  # robots that never had a trajectory
         compact = curves and n >= COMPACT_MIN_ROBOTS
         refill = (COMPACT_REFILL_ROWS if compact else REFILL_ROWS) if rows is None else rows
-        self.width = span + 1 + max(1, refill)
+        self.width = span + 1 + refill
         self._own: np.ndarray | None = np.zeros((n, self.width, N_COLUMNS))
         self._common: np.ndarray | None = None  # (L, 7) when every robot follows one table
         self._view: np.ndarray | None = None
@@ -113,6 +122,16 @@ class ReferenceWindow:
     def __getstate__(self) -> dict:
         """State without the cached broadcast view (rebuilt on demand)."""
         return {**self.__dict__, "_view": None}
+
+    def __setstate__(self, state: dict) -> None:
+        """Restore, re-keying the shared tables by the copied trajectories' ``id``."""
+        self.__dict__.update(state)
+        users: dict[int, tuple[Reference, int]] = {}
+        for ref in self.references:
+            if ref is not None:
+                key = id(ref.trajectory)
+                users[key] = (ref, users[key][1] + 1 if key in users else 1)
+        self._shared = users
 
     @property
     def shared(self) -> bool:
@@ -150,7 +169,9 @@ class ReferenceWindow:
                 shared = self._shared.get(key)
                 spec = curve_spec(trajectory) if self.curves else None
                 if spec is not None:
-                    ref: Reference = shared[0] if shared else CurveReference(trajectory, self.dt)
+                    ref: Reference = (
+                        shared[0] if shared else CurveReference(trajectory, self.dt, spec)
+                    )
                     specs[key] = spec
                     heads[key] = (ref, None)  # (evaluated below, all curves in one call)
                 else:
@@ -198,17 +219,33 @@ class ReferenceWindow:
         rows = np.empty((len(keys), self.width, N_COLUMNS))
         index = np.arange(len(keys))
         zero, stop = np.zeros(len(keys), dtype=np.int64), np.full(len(keys), self.width)
-        if fill_rows(packed, index, zero, stop, self.dt, rows):
-            one = (zero[:1], stop[:1], self.dt, rows)
-            bad = next(heads[key][0].trajectory for k, key in enumerate(keys)
-                       if fill_rows(packed, index[k : k + 1], *one))  # fmt: skip
-            raise ValueError(
-                f"trajectory {bad!r} returned non-finite values "
-                "or a non-positive reference speed v_r (must be > 0)"
-            )
+        bad = self._fill_curves(packed, index, zero, stop, rows)
+        if bad >= 0:
+            raise bad_rows(heads[keys[bad]][0].trajectory)
         for key, head in zip(keys, rows, strict=True):
             heads[key] = (heads[key][0], head)
         return dict(zip(keys, packed, strict=True))
+
+    def _fill_curves(
+        self,
+        spec: np.ndarray,
+        robots: np.ndarray,
+        starts: np.ndarray,
+        stops: np.ndarray,
+        out: np.ndarray,
+    ) -> int:
+        """Write the rows of curve robots with :func:`fill_rows`.
+
+        Returns the position in ``robots`` of the first robot whose rows are not finite or
+        have ``v_r <= 0``, or -1 if every row is valid.
+        """
+        if not fill_rows(spec, robots, starts, stops, self.dt, out):
+            return -1
+        for j in range(len(robots)):
+            one = slice(j, j + 1)
+            if fill_rows(spec, robots[one], starts[one], stops[one], self.dt, out):
+                return j
+        return -1  # (not reached: some robot gave the bad rows)
 
     def _common_ref(self) -> Reference | None:
         """The table every robot follows (in shared mode)."""
@@ -285,25 +322,50 @@ class ReferenceWindow:
             starts, stops = held[due], step[due] + width
             curve = self._curve[due]
             if curve.any():
-                if fill_rows(self._spec, due[curve], starts[curve], stops[curve], self.dt, own):
-                    raise ValueError("a reference curve gave non-finite rows or v_r <= 0")
+                robots = due[curve]
+                bad = self._fill_curves(self._spec, robots, starts[curve], stops[curve], own)
+                if bad >= 0:
+                    raise bad_rows(getattr(self.references[robots[bad]], "trajectory", None))
             groups: dict[int, list[int]] = {}
             for k in np.flatnonzero(~curve).tolist():
                 ref = self.references[due[k]]
                 if ref is not None:  # (a robot never reset reads its zero rows)
                     groups.setdefault(id(ref), []).append(k)
             for members in groups.values():
-                ref = self.references[due[members[0]]]
-                assert isinstance(ref, ReferenceTable)
-                low, high = int(starts[members].min()), int(stops[members].max())
-                # hold every chunk the group reads (no re-sampling from one step to the next)
-                ref.keep = max(ref.keep, ref._locate(high - 1)[0] - ref._locate(low)[0] + 1)
-                rows = ref.rows(low, high)
-                for k in members:
-                    first, last = int(starts[k]), int(stops[k])
-                    own[due[k], np.arange(first, last) % width] = rows[first - low : last - low]
+                self._write_sampled(members, due, starts, stops)
             held[due] = stops
         self.slack = int((held - step).min())
+
+    def _write_sampled(
+        self, members: list[int], due: np.ndarray, starts: np.ndarray, stops: np.ndarray
+    ) -> None:
+        """Write the due robots ``due[members]``, all on one sampled table, into their rings.
+
+        Robots at nearby steps are served by one read of the rows they need; a read spans
+        at most ``chunk + W`` rows, so robots far apart on one table (one just reset, one
+        long on its way) never sample the rows between them. The table holds the chunks
+        one refill reads (at most :data:`MAX_KEEP_CHUNKS`), not re-sampled from one step
+        to the next.
+        """
+        ref = self.references[due[members[0]]]
+        assert isinstance(ref, ReferenceTable)
+        own, width = self._own, self.width
+        assert own is not None
+        order = sorted(members, key=lambda k: int(starts[k]))
+        clusters: list[list[int]] = [[order[0]]]
+        for k in order[1:]:
+            if stops[k] - starts[clusters[-1][0]] > self.chunk + width:
+                clusters.append([k])
+            else:
+                clusters[-1].append(k)
+        spans = [(int(starts[c[0]]), int(stops[c].max())) for c in clusters]
+        touched = sum(ref._locate(high - 1)[0] - ref._locate(low)[0] + 1 for low, high in spans)
+        ref.keep = max(ref.keep, min(touched, MAX_KEEP_CHUNKS))
+        for cluster, (low, high) in zip(clusters, spans, strict=True):
+            rows = ref.rows(low, high)
+            for k in cluster:
+                first, last = int(starts[k]), int(stops[k])
+                own[due[k], np.arange(first, last) % width] = rows[first - low : last - low]
 
     @property
     def nbytes(self) -> int:

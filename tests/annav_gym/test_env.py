@@ -1,5 +1,6 @@
 """The Gymnasium environments: API contracts, determinism, perturbations, robustness."""
 
+import copy
 import dataclasses
 import json
 import math
@@ -105,6 +106,23 @@ def test_pickle_round_trip_mid_episode():
         b = clone.step(np.array([6.0, 3.0]))
         np.testing.assert_array_equal(a[0], b[0])
         assert a[1] == b[1]
+
+
+@pytest.mark.parametrize("env_id", ["annav/Tracking-v0", "annav/TrackingRandom-v0"])
+@pytest.mark.parametrize("clone", [lambda e: pickle.loads(pickle.dumps(e)), copy.deepcopy])
+def test_a_copied_env_resets_and_runs_as_a_new_one(env_id, clone):
+    """A pickled or deep-copied env's trajectories are new objects: its next reset (and its
+    episode) must be that of a fresh env with the same seed."""
+    env = gym.make(env_id)
+    env.reset(seed=3)
+    for _ in range(20):
+        env.step(np.array([4.0, 5.0]))
+    copied, fresh = clone(env), gym.make(env_id)
+    np.testing.assert_array_equal(copied.reset(seed=4)[0], fresh.reset(seed=4)[0])
+    for _ in range(120):  # past the first refill of the reference ring
+        np.testing.assert_array_equal(
+            copied.step(np.array([3.0, 2.0]))[0], fresh.step(np.array([3.0, 2.0]))[0]
+        )
 
 
 @pytest.mark.parametrize(

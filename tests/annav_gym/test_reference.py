@@ -9,7 +9,7 @@ import pytest
 import annav_gym.envs.task as task_module
 from annav_gym.envs import TaskConfig, TrackingEnv
 from annav_gym.envs.reference import ReferenceTable
-from annav_gym.envs.window import REFILL_ROWS, ReferenceWindow
+from annav_gym.envs.window import MAX_KEEP_CHUNKS, REFILL_ROWS, ReferenceWindow
 from annav_gym.trajectories import FigureEight, Line, RandomSmooth, as_array
 
 DT = 0.02
@@ -31,7 +31,8 @@ def test_window_rows_are_the_analytic_rows_bitwise():
     window.set_trajectory(2, other)
     steps_of = np.zeros(3, dtype=np.int64)
     for k in range(steps):
-        if k == 300:  # robot 1 restarts: the robots now sit at different steps
+        if k == 342:  # robot 1 restarts: the robots now sit at different steps, and
+            # (342 = 6 x 57, the refill period W - span) their rings fall due together
             window.set_trajectory(1, shared)
             steps_of[1] = 0
         assert np.array_equal(step, steps_of)
@@ -46,6 +47,10 @@ def test_window_rows_are_the_analytic_rows_bitwise():
         steps_of += 1
     assert window.table.shape == (3, span + 1 + REFILL_ROWS, 7)  # never grew
     assert all(len(r._chunks) <= r.keep for r in window.references if r is not None)
+    # robots 0 and 1 are 342 rows (21 chunks) apart on one table: a refill reads the rows
+    # near each, never the 342 between, and the table holds a bounded few chunks
+    assert window.references[0].keep <= MAX_KEEP_CHUNKS
+    assert window.references[0].nbytes <= MAX_KEEP_CHUNKS * 16 * 7 * 8
     assert window.references[0] is window.references[1]  # one trajectory, one table
 
 
@@ -95,3 +100,13 @@ def test_long_episode_observations_do_not_depend_on_the_window(monkeypatch):
     tiny, obs_tiny, _ = _long_rollout(steps)
     assert tiny.task.table.shape == (1, env.task.span + 2, 7)
     np.testing.assert_array_equal(obs, obs_tiny)
+
+
+def test_bad_window_and_curve_arguments_are_value_errors():
+    from annav_gym.envs.reference import CurveReference
+    from annav_gym.trajectories import Lissajous
+
+    with pytest.raises(ValueError, match="rows must be >= 1, got 0"):
+        ReferenceWindow(np.zeros(2, dtype=np.int64), DT, 10, rows=0)
+    with pytest.raises(ValueError, match="built-in random family.*Lissajous"):
+        CurveReference(Lissajous(), DT)
