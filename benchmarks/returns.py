@@ -110,7 +110,7 @@ def rank_agreement(scores: Sequence[EpisodeScore]) -> dict[str, float]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Score agents on scenarios and print the per-agent means and the correlations."""
-    from benchmarks.cli import _names, parse_seeds
+    from benchmarks.cli_options import option_names, parse_seeds
 
     p = argparse.ArgumentParser(prog="python -m benchmarks.returns", description=__doc__)
     p.add_argument("--agents", nargs="*", default=[])
@@ -123,13 +123,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--save", help="write the episodes' scores to this JSON file")
     p.add_argument("--load", nargs="*", default=[], help="add scores saved by earlier runs")
     args = p.parse_args(argv)
-    names = _names(args.scenarios, "--scenarios")
+    names = option_names(args.scenarios, "--scenarios")
     split = None if names or args.split == "all" else args.split
-    chosen = select(names, _names(args.tags, "--tags"), suite=args.suite, split=split)
+    chosen = select(names, option_names(args.tags, "--tags"), suite=args.suite, split=split)
     scores = [
         EpisodeScore(**row) for path in args.load for row in json.loads(Path(path).read_text())
     ]
-    for agent in _names(args.agents, "--agents") if args.agents else []:
+    for agent in option_names(args.agents, "--agents") if args.agents else []:
         for scenario in chosen:
             for seed in args.seeds:
                 scores.append(score_episode(agent, scenario, seed, args.steps))

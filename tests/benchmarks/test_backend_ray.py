@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.cli import QUICK_STEPS
+from benchmarks.cli_options import QUICK_STEPS
 from benchmarks.results import EPISODES_FILE
 from benchmarks.run import runner
 from benchmarks.run.ray_backend import RayBackend

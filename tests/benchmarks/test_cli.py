@@ -5,7 +5,7 @@ import pytest
 
 from agents.rl.zoo import parse_overrides
 from annav_gym import __version__
-from benchmarks import cli
+from benchmarks import cli, cli_options
 from benchmarks.perf import suite as perf
 from benchmarks.perf import timing
 
@@ -70,7 +70,7 @@ def test_repeated_names_count_once_and_unknown_suites_are_refused(capsys, tmp_pa
     from benchmarks.run import runner
 
     assert [s.name for s in scenarios.select(["nominal-line", "nominal-line"])] == ["nominal-line"]
-    assert cli._names(["paper,pid", "paper"], "--agents") == ["paper", "pid"]
+    assert cli_options.option_names(["paper,pid", "paper"], "--agents") == ["paper", "pid"]
     with pytest.raises(ValueError, match="unknown suite 'v9'; valid: nav-v1, v1"):
         scenarios.select([], ["nominal"], suite="v9")
     with pytest.raises(SystemExit) as exc:
@@ -96,7 +96,7 @@ def test_reproduce_paper_refuses_too_short_runs(tmp_path):
     [(["run", "--quick"], "tracking"), (["run", "--quick", "--suite", "nav-v1"], "navigation")],
 )
 def test_quick_takes_scenarios_of_the_chosen_suite(argv, task):
-    chosen = cli.choose_scenarios(cli.build_parser().parse_args(argv))
+    chosen = cli_options.choose_scenarios(cli.build_parser().parse_args(argv))
     assert len(chosen) == 3 and {s.task for s in chosen} == {task}
     if task == "tracking":
-        assert [s.name for s in chosen] == list(cli.QUICK_SCENARIOS)
+        assert [s.name for s in chosen] == list(cli_options.QUICK_SCENARIOS)
