@@ -54,3 +54,22 @@ def test_a_vector_env_renders_a_chosen_robot_as_the_single_env_renders_it():
     np.testing.assert_array_equal(frame, single.render())
     with pytest.raises(ValueError, match="render_robot"):
         TrackingVectorEnv(3, render_mode="rgb_array", render_robot=3)
+
+
+@pytest.mark.parametrize("randomize", [False, True])
+def test_a_deep_copied_vector_env_runs_on_through_its_autoresets(randomize):
+    """The copy's robots, lost and reset on their own, follow the original's exactly."""
+    import copy
+
+    venv = TrackingVectorEnv(num_envs=8, randomize=randomize)
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        venv.step(rng.uniform(-6.0, 6.0, (8, 2)))
+    clone, ended = copy.deepcopy(venv), 0
+    for _ in range(250):
+        u = rng.uniform(-6.0, 6.0, (8, 2))
+        mine, theirs = venv.step(u), clone.step(u)
+        np.testing.assert_array_equal(mine[0], theirs[0])
+        ended += int(np.sum(mine[2] | mine[3]))
+    assert ended > 0  # (the copy went through resets)
