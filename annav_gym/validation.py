@@ -14,11 +14,16 @@ import math
 from collections.abc import Iterable
 from typing import Any, ClassVar, Protocol, TypeVar
 
+Rule = tuple[float, float, bool]
+"""``(low, high, low_open)``: a finite number in ``(low, high]`` (``[low, high]`` if not open)."""
+POSITIVE: Rule = (0.0, math.inf, True)
+NON_NEGATIVE: Rule = (0.0, math.inf, False)
+
 
 class Validated(Protocol):
     """A frozen dataclass with a ``_RULES`` table and cross-field checks."""
 
-    _RULES: ClassVar[dict[str, tuple[float, float, bool]]]
+    _RULES: ClassVar[dict[str, Rule]]
     __dataclass_fields__: ClassVar[dict[str, Any]]
 
     def _cross_check(self) -> None: ...
@@ -40,11 +45,7 @@ def check_range(
         )
 
 
-_Params = TypeVar("_Params", bound="Validated")
-Rule = tuple[float, float, bool]
-"""``(low, high, low_open)``: a finite number in ``(low, high]`` (``[low, high]`` if not open)."""
-POSITIVE: Rule = (0.0, math.inf, True)
-NON_NEGATIVE: Rule = (0.0, math.inf, False)
+_Params = TypeVar("_Params", bound=Validated)
 
 
 def validate_fields(
