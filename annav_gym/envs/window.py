@@ -120,11 +120,15 @@ class ReferenceWindow:
         return self._view
 
     def __getstate__(self) -> dict:
-        """State without the cached broadcast view (rebuilt on demand)."""
-        return {**self.__dict__, "_view": None}
+        """State without what is derived from the rest (the broadcast view, the users).
+
+        The users of each table are keyed by the trajectory's ``id``, which a copy changes:
+        :meth:`__setstate__` counts them anew.
+        """
+        return {**self.__dict__, "_view": None, "_shared": None}
 
     def __setstate__(self, state: dict) -> None:
-        """Restore, re-keying the shared tables by the copied trajectories' ``id``."""
+        """Restore, counting each (copied) trajectory's users anew from the references."""
         self.__dict__.update(state)
         users: dict[int, tuple[Reference, int]] = {}
         for ref in self.references:
@@ -325,7 +329,8 @@ class ReferenceWindow:
                 robots = due[curve]
                 bad = self._fill_curves(self._spec, robots, starts[curve], stops[curve], own)
                 if bad >= 0:
-                    raise bad_rows(getattr(self.references[robots[bad]], "trajectory", None))
+                    ref = self.references[robots[bad]]  # (set: the robot is on a curve)
+                    raise bad_rows(ref.trajectory if ref is not None else robots[bad])
             groups: dict[int, list[int]] = {}
             for k in np.flatnonzero(~curve).tolist():
                 ref = self.references[due[k]]
