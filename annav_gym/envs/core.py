@@ -123,7 +123,7 @@ def actuate(
 
 
 class TrackingCore:
-    """N robots tracking their references in one pymunk Space.
+    """N robots tracking their references in one world.
 
     Args:
         n: Number of robots.

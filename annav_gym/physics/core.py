@@ -2,10 +2,10 @@
 
 One physics substep of length ``dt`` for every robot, compiled with numba so that the
 same code serves one robot (no per-call numpy overhead on tiny arrays) and a thousand
-robots in one pymunk Space. pymunk integrates the chassis (and resolves collisions);
-this module computes the forces it needs and integrates what pymunk does not know:
-wheel spin and motor current. The model, its equations and its validation are in
-``docs/physics.md``; per substep and robot:
+robots in one world. It integrates wheel spin and motor current and computes the chassis
+forces; pymunk integrates the chassis of a world with contacts, and
+:func:`integrate_chassis` (pymunk's update, to the bit) those of a world without. The
+model, its equations and its validation are in ``docs/physics.md``; per substep and robot:
 
 1. **Drive trains**: driver current limit, armature (exact for the step), four-quadrant
    lossy gearbox (``eta_g`` motoring, ``1 / eta_g`` back-driven) and the wheel's linear
@@ -17,7 +17,7 @@ wheel spin and motor current. The model, its equations and its validation are in
    its friction circle ``mu N_j dt`` (rolling inside, kinetic sliding outside).
 3. **Mode check**: the gear quadrant and current-limit state of each wheel were
    predicted; if the solution contradicts them, the step is solved again.
-4. **Forces to pymunk** (tyre and caster impulses ``/ dt``, external push) and the
+4. **Chassis forces** (tyre and caster impulses ``/ dt``, external push) and the
    energy bookkeeping (:data:`DIAG_FIELDS`).
 
 All numba code lives in this one module on purpose: numba's on-disk cache is keyed to
@@ -323,6 +323,28 @@ def _inverse3(k00, k01, k02, k11, k12, k22):  # type: ignore[no-untyped-def]
     return c00 * inv, c01 * inv, c02 * inv, c11 * inv, c12 * inv, c22 * inv
 
 
+@numba.njit(cache=True, inline="always")
+def integrate_chassis(
+    body: np.ndarray, force: np.ndarray, i: int, m_inv: float, i_inv: float, dt: float
+) -> None:
+    """One step of a free chassis, bitwise as pymunk 7 (Munk2D's ``cpSpaceStep``) does it.
+
+    Position first, with the velocity at the step's start (``cpBodyUpdatePosition``, zero
+    bias velocities), then the velocity (``cpBodyUpdateVelocity`` with no gravity and the
+    Space's damping 1, ``1^dt = 1``). Every operation is the C code's, in its order,
+    ``0.0 +`` included (it turns a ``-0.0`` into ``0.0`` as C does); the inverse mass and
+    moment are ``1 / m`` and ``1 / I`` as ``cpBodySetMass`` / ``cpBodySetMoment`` store
+    them. ``tests/annav_gym/test_chassis.py`` checks the equality against pymunk.
+    """
+    vx, vy, om = body[i, B_VX], body[i, B_VY], body[i, B_OMEGA]
+    body[i, B_X] = body[i, B_X] + (vx + 0.0) * dt
+    body[i, B_Y] = body[i, B_Y] + (vy + 0.0) * dt
+    body[i, B_ANGLE] = body[i, B_ANGLE] + (om + 0.0) * dt
+    body[i, B_VX] = vx * 1.0 + (0.0 + force[i, 0] * m_inv) * dt
+    body[i, B_VY] = vy * 1.0 + (0.0 + force[i, 1] * m_inv) * dt
+    body[i, B_OMEGA] = om * 1.0 + force[i, 2] * i_inv * dt
+
+
 @numba.njit(cache=True, fastmath=False)
 def substep(
     body: np.ndarray,
@@ -333,12 +355,14 @@ def substep(
     dt: float,
     out_force: np.ndarray,
     diag: np.ndarray,
+    integrate: bool = False,
 ) -> None:
     """Advance motors and wheels of every robot by ``dt`` and compute chassis forces.
 
     Args:
         body: (N_total, 6) pymunk.batch records [angle, x, y, vx, vy, omega] (world
             frame, origin at the centre of mass); only the first N rows are used.
+            Advanced in place when ``integrate``.
         wheel: (N, 4) wheel state, updated in place (see :data:`WHEEL_FIELDS`).
         prm: (N, N_PARAMS) rows from :func:`derive_row`.
         volts: (N, 2) commanded motor voltages [V]; the supply clips them to +/- V_max.
@@ -346,6 +370,8 @@ def substep(
         dt: Substep length [s].
         out_force: (N_total, 3) pymunk.batch FORCE|TORQUE records, written in place.
         diag: (N, N_DIAG) diagnostics, energies accumulated, slips overwritten.
+        integrate: Also advance the chassis records by the step, as pymunk's
+            ``space.step`` would (:func:`integrate_chassis`), for a world without contacts.
     """
     for i in range(wheel.shape[0]):
         p = prm[i]
@@ -471,6 +497,8 @@ def substep(
         out_force[i, 0] = c * f_x - s * f_y
         out_force[i, 1] = s * f_x + c * f_y
         out_force[i, 2] = torque
+        if integrate:
+            integrate_chassis(body, out_force, i, im, ii, dt)
 
         # end and mid-step chassis velocity (psi frame), residual slips
         u_e = u_b + dt * f_x / mass
@@ -528,6 +556,23 @@ def substep(
         diag[i, 8] += e_num
         diag[i, 9] += (px * u_m + py * v_m + pt * om_m) * dt
         diag[i, 10] = max(diag[i, 10], limited)
+
+
+@numba.njit(cache=True)
+def substeps(
+    body: np.ndarray,
+    wheel: np.ndarray,
+    prm: np.ndarray,
+    volts: np.ndarray,
+    push: np.ndarray,
+    dt: float,
+    out_force: np.ndarray,
+    diag: np.ndarray,
+    n_substeps: int,
+) -> None:
+    """``n_substeps`` integrating :func:`substep` calls in one (a world without contacts)."""
+    for _ in range(n_substeps):
+        substep(body, wheel, prm, volts, push, dt, out_force, diag, True)
 
 
 @numba.njit(cache=True)

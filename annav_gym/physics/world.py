@@ -1,15 +1,17 @@
-"""A pymunk Space with N differential-drive robots and static walls.
+"""N differential-drive robots, their chassis in pymunk or in the kernel, and static walls.
 
-:class:`DiffDriveWorld` owns the Space, the per-robot wheel state and parameter rows,
-and steps everything with the batched kernel of :mod:`annav_gym.physics.core`. It knows
+:class:`DiffDriveWorld` owns the per-robot chassis, wheel state and parameter rows, and
+steps everything with the batched kernel of :mod:`annav_gym.physics.core`. It knows
 nothing about Gymnasium: tests drive it with voltages and read poses directly.
 
 Robots never collide with each other (one shared, non-zero shape-filter group), only
-with walls; a wall contact sets the robot's ``collided`` flag. Without walls the robots
-get no collision shapes at all: nothing could touch them, and co-located robots (every
-robot of a vector env starts at its reference's origin) would otherwise cost the
-broadphase one candidate pair per pair of robots. Mass and inertia are set on the bodies,
-so the dynamics are the same with or without shapes.
+with walls or with shapes added to the Space later (``collision_shapes=True``); a contact
+sets the robot's ``collided`` flag. A world that can have contacts keeps its chassis in a
+pymunk Space, which integrates them and resolves the contacts. A world without walls and
+without collision shapes has nothing a chassis could touch: there pymunk would only
+integrate free bodies, and the kernel does that itself (:func:`core.integrate_chassis`,
+the same floating-point operations as pymunk's ``space.step``, so the same numbers to the
+bit), with the chassis records in a numpy array and no pymunk call per step.
 """
 
 from __future__ import annotations
@@ -109,7 +111,7 @@ def validate_substeps(control_dt: float, physics_dt: float) -> int:
 
 
 class DiffDriveWorld:
-    """N robots in one pymunk Space, stepped by the batched dynamics core.
+    """N robots in one world (a pymunk Space if it has contacts), stepped by the batched core.
 
     Args:
         robots: One :class:`RobotParams` per robot (or one, shared by ``n_robots``).
@@ -140,56 +142,77 @@ class DiffDriveWorld:
         self.params: list[RobotParams] = list(robots)
         if isinstance(walls, (str, bytes)) or not all(isinstance(w, Wall) for w in walls):
             raise ValueError(f"walls must be a sequence of Wall, got {walls!r}")
-        self.space = pymunk.Space()
-        self.space.gravity = (0.0, 0.0)
-        self.space.damping = 1.0
-        self.bodies: list[pymunk.Body] = []
-        self._shapes: dict[pymunk.Shape, int] = {}
-        for k, prm in enumerate(self.params):
-            body = pymunk.Body(prm.chassis.mass_kg, prm.chassis.yaw_inertia_kgm2)
-            self.space.add(body)
-            shape = self._footprint(body, prm)
-            if walls or collision_shapes:
-                self.space.add(shape)
-            self.bodies.append(body)
-            self._shapes[shape] = k
-        for wall in walls:
-            seg = pymunk.Segment(self.space.static_body, wall.a, wall.b, wall.radius_m)
-            seg.collision_type = WALL_COLLISION_TYPE
-            seg.friction = 0.5
-            self.space.add(seg)
         self.walls = tuple(walls)
         self.collision_shapes = bool(collision_shapes)
-        if collision_shapes:  # the static body joins the Space now: BodyIO's set is final
-            _ = self.space.static_body
-        self.space.on_collision(ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, begin=self._on_hit)
-
+        self.contacts = bool(self.walls) or self.collision_shapes
+        """Whether the chassis live in a pymunk Space (else the kernel integrates them)."""
         self.prm = np.stack([derive_row(p, self.physics_dt) for p in self.params])
         self._derived: dict[int, RobotParams] = dict(enumerate(self.params))
         self.wheel = np.zeros((self.n, core.N_WHEEL))
         self.diag = np.zeros((self.n, core.N_DIAG))
         self.push = np.zeros((self.n, 3))
         self.collided = np.zeros(self.n, dtype=bool)
-        self.io = BodyIO(self.space)
-        self._force = self.io.force
+        self._space: pymunk.Space | None = None
+        self._bodies: list[pymunk.Body] = []
+        if self.contacts:
+            self._build_space()
+            self._chassis = self.io.state
+            self._force = self.io.force
+        else:
+            self._chassis = np.zeros((self.n, 6))
+            self._force = np.zeros((self.n, 3))
+
+    def _build_space(self) -> None:
+        space = self._space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.damping = 1.0
+        self._shapes: dict[pymunk.Shape, int] = {}
+        for k, prm in enumerate(self.params):
+            body = pymunk.Body(prm.chassis.mass_kg, prm.chassis.yaw_inertia_kgm2)
+            shape = self._footprint(body, prm)
+            space.add(body, shape)
+            self._bodies.append(body)
+            self._shapes[shape] = k
+        for wall in self.walls:
+            seg = pymunk.Segment(space.static_body, wall.a, wall.b, wall.radius_m)
+            seg.collision_type = WALL_COLLISION_TYPE
+            seg.friction = 0.5
+            space.add(seg)
+        _ = space.static_body  # (the static body joins the Space now: BodyIO's set is final)
+        space.on_collision(ROBOT_COLLISION_TYPE, WALL_COLLISION_TYPE, begin=self._on_hit)
+        self.io = BodyIO(space)
         ids = pb.Buffer()
-        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, ids)
+        pb.get_space_bodies(space, pb.BodyFields.BODY_ID, ids)
         order = list(memoryview(ids.int_buf()).cast("P"))[: self.n]
-        if order != [b.id for b in self.bodies]:
+        if order != [b.id for b in self._bodies]:
             raise RuntimeError("pymunk body iteration order differs from insertion order")
+
+    @property
+    def space(self) -> pymunk.Space:
+        """The pymunk Space of a world with contacts (walls or ``collision_shapes``)."""
+        if self._space is None:
+            raise ValueError(
+                "this DiffDriveWorld has no walls and collision_shapes=False, so it has no "
+                "pymunk Space (the kernel integrates its chassis); make it with "
+                "collision_shapes=True to add shapes"
+            )
+        return self._space
+
+    @property
+    def bodies(self) -> list[pymunk.Body]:
+        """The robots' pymunk bodies, in a world with contacts (see :attr:`space`)."""
+        _ = self.space
+        return self._bodies
 
     # ---------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:
-        """Constructor arguments and dynamic state (pymunk.batch buffers are rebuilt)."""
-        bodies = [
-            (tuple(b.position), b.angle, tuple(b.velocity), b.angular_velocity) for b in self.bodies
-        ]
+        """Constructor arguments and dynamic state (pymunk objects are rebuilt)."""
         return {
             "params": self.params,
             "physics_dt": self.physics_dt,
             "walls": self.walls,
             "collision_shapes": self.collision_shapes,
-            "bodies": bodies,
+            "chassis": self.chassis()[: self.n].copy(),
             "wheel": self.wheel,
             "diag": self.diag,
             "push": self.push,
@@ -202,10 +225,16 @@ class DiffDriveWorld:
             state["params"],
             physics_dt=state["physics_dt"],
             walls=state["walls"],
-            collision_shapes=state.get("collision_shapes", False),
+            collision_shapes=state["collision_shapes"],
         )
-        for body, (pos, angle, vel, omega) in zip(self.bodies, state["bodies"], strict=True):
-            body.position, body.angle, body.velocity, body.angular_velocity = pos, angle, vel, omega
+        chassis = state["chassis"]
+        if self.contacts:
+            for body, row in zip(self._bodies, chassis, strict=True):
+                th, x, y, vx, vy, om = (float(v) for v in row)
+                body.position, body.angle, body.velocity = (x, y), th, (vx, vy)
+                body.angular_velocity = om
+        else:
+            self._chassis[:] = chassis
         for name in ("wheel", "diag", "push", "collided"):
             getattr(self, name)[:] = state[name]
 
@@ -235,9 +264,10 @@ class DiffDriveWorld:
         if params is self.params[k]:
             return  # (the same robot again, as every reset of a fixed-parameter env)
         self.params[k] = params
-        body = self.bodies[k]
-        body.mass = params.chassis.mass_kg
-        body.moment = params.chassis.yaw_inertia_kgm2
+        if self.contacts:
+            body = self._bodies[k]
+            body.mass = params.chassis.mass_kg
+            body.moment = params.chassis.yaw_inertia_kgm2
         if params != self._derived.get(k):
             self.prm[k] = derive_row(params, self.physics_dt)
             self._derived[k] = params
@@ -259,31 +289,45 @@ class DiffDriveWorld:
     ) -> None:
         """:meth:`reset` robots ``robots[j]`` to ``poses[j]`` (and ``velocities[j]``) at once."""
         set_angle, set_position, set_velocity, set_omega, set_force, set_torque = _SETTERS
+        chassis = self._chassis
         for j, k in enumerate(robots):
             x, y, th = (float(v) for v in poses[j])
             v, w = (0.0, 0.0) if velocities is None else (float(u) for u in velocities[j])
             prm = self.params[k]
             axle_x = -prm.chassis.com_offset_m
             c, s = math.cos(th), math.sin(th)
-            body = self.bodies[k]
-            set_angle(body, th)
-            set_position(body, (x - c * axle_x, y - s * axle_x))
+            com = (x - c * axle_x, y - s * axle_x)
             # velocity of the centre of mass: v along heading plus w x r_(axle->com)
-            set_velocity(body, (v * c + w * s * axle_x, v * s - w * c * axle_x))
+            vel = (v * c + w * s * axle_x, v * s - w * c * axle_x)
+            r, b = prm.wheel.radius_m, 0.5 * prm.wheel.track_m
+            self.wheel[k] = ((v - w * b) / r, (v + w * b) / r, 0.0, 0.0)
+            if not self.contacts:
+                # what cpBodySetPosition stores: its rotated centre of gravity (0, 0), a
+                # signed zero, plus the position (it only ever turns a -0.0 into 0.0)
+                zero = c * 0.0 + -s * 0.0
+                chassis[k] = (th, zero + com[0], zero + com[1], vel[0], vel[1], w)
+                continue
+            body = self._bodies[k]
+            set_angle(body, th)
+            set_position(body, com)
+            set_velocity(body, vel)
             set_omega(body, w)
             set_force(body, (0.0, 0.0))
             set_torque(body, 0.0)
-            r, b = prm.wheel.radius_m, 0.5 * prm.wheel.track_m
-            self.wheel[k] = ((v - w * b) / r, (v + w * b) / r, 0.0, 0.0)
-            if self.walls:  # (without walls the bodies have no shapes to reindex)
+            if self.walls:  # (space.step reindexes the rest before its collision query)
                 self.space.reindex_shapes_for_body(body)
         self.push[robots] = 0.0
         self.diag[robots] = 0.0
         self.collided[robots] = False
 
     # ---------------------------------------------------------------- stepping
-    def _read_state(self) -> np.ndarray:
-        return self.io.read()
+    def chassis(self) -> np.ndarray:
+        """(N_total, 6) chassis records ``[angle, x, y, vx, vy, omega]``, a shared view.
+
+        SI, world frame, at the centre of mass; current after every step and reset. With
+        contacts the rows after the first N are pymunk's other bodies (static).
+        """
+        return self.io.read() if self.contacts else self._chassis
 
     def step(
         self,
@@ -300,21 +344,22 @@ class DiffDriveWorld:
                 first one started [s] (it may change :attr:`push`).
         """
         self.diag[:] = 0.0
+        dt, force = self.physics_dt, self._force
+        if not self.contacts and between is None:
+            core.substeps(self._chassis, self.wheel, self.prm, volts, self.push, dt, force,
+                          self.diag, n_substeps)  # fmt: skip
+            return
         for j in range(n_substeps):
             if j and between is not None:
-                between(j * self.physics_dt)
-            core.substep(
-                self._read_state(),
-                self.wheel,
-                self.prm,
-                volts,
-                self.push,
-                self.physics_dt,
-                self._force,
-                self.diag,
-            )
+                between(j * dt)
+            if not self.contacts:
+                core.substep(self._chassis, self.wheel, self.prm, volts, self.push, dt, force,
+                             self.diag, True)  # fmt: skip
+                continue
+            core.substep(self.io.read(), self.wheel, self.prm, volts, self.push, dt, force,
+                         self.diag)  # fmt: skip
             self.io.write_forces()
-            self.space.step(self.physics_dt)
+            self.space.step(dt)
 
     # ---------------------------------------------------------------- read-out
     def kinematics(self) -> np.ndarray:
@@ -323,12 +368,12 @@ class DiffDriveWorld:
         Returns a new array; ``theta`` is the accumulated (unwrapped) yaw.
         """
         out = np.empty((self.n, 6))
-        core.kinematics(self._read_state(), self.prm, out)
+        core.kinematics(self.chassis(), self.prm, out)
         return out
 
     def kinetic_energy(self) -> np.ndarray:
         """(N,) kinetic energy of chassis and spinning wheels/rotors [J]."""
-        st = self._read_state()[: self.n]
+        st = self.chassis()[: self.n]
         m, inertia = self.prm[:, core.P["mass"]], self.prm[:, core.P["inertia"]]
         j_w = self.prm[:, core.P["j_w"]]
         v2 = st[:, core.B_VX] ** 2 + st[:, core.B_VY] ** 2

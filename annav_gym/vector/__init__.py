@@ -1,4 +1,4 @@
-"""Vector environments: many robots in one pymunk Space, on the single env's core."""
+"""Vector environments: many robots in one world, on the single env's core."""
 
 from annav_gym.vector.tracking_vec import TrackingVectorEnv
 

@@ -1,6 +1,6 @@
 """``RobotVectorEnv``: what the native vector envs of annav-gym share.
 
-N robots in one pymunk Space, one batched step, each robot with its own generator and
+N robots in one world, one batched step, each robot with its own generator and
 episode clock. This base owns the Gymnasium side once: seeding (``reset(seed=s)`` seeds
 robot ``i`` with ``s + i``, the convention of ``SyncVectorEnv``), partial resets
 (``options["reset_mask"]``), action validation, Gymnasium 1.x autoreset and the rendered

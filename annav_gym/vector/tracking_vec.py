@@ -1,4 +1,4 @@
-"""``TrackingVectorEnv``: N tracking robots in one pymunk Space, one batched step.
+"""``TrackingVectorEnv``: N tracking robots in one world, one batched step.
 
 The robots share a Space but never collide with each other; each has its own reference,
 perturbations, random generator and episode clock. Robot ``i`` runs exactly the code of a

@@ -2,7 +2,8 @@
 
 For each N the same run measures:
 
-* ``TrackingVectorEnv`` (N robots in one pymunk Space, batched kernels);
+* ``TrackingVectorEnv`` (N robots in one world, batched kernels, chassis integrated in
+  the kernel);
 * the *physics floor*: a raw :mod:`pymunk.batch` loop over N free bodies doing only what
   any simulator of this kind must do per control step (2 substeps of bulk state read,
   bulk force write, ``space.step``), through pymunk's public batch API;

@@ -174,7 +174,8 @@ def test_pickle_round_trip():
 
 
 def test_fast_and_public_batch_paths_agree_bitwise():
-    worlds = [DiffDriveWorld(pioneer_like(), n_robots=3, physics_dt=DT) for _ in range(2)]
+    worlds = [DiffDriveWorld(pioneer_like(), n_robots=3, physics_dt=DT, collision_shapes=True)
+              for _ in range(2)]  # fmt: skip
     assert worlds[0].io._fast is not None  # this pymunk exposes the internals
     worlds[1].io._fast = None  # force pymunk.batch's public functions
     volts = np.array([[3.0, 5.0], [6.0, -6.0], [12.0, 11.0]])

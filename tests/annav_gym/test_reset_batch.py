@@ -28,7 +28,7 @@ def _core(n, noise_block=1):
 
 
 def _state(core, observe=True):
-    return [core.world.io.read().copy(), core.world.wheel, core.world.prm, core.world.push,
+    return [core.world.chassis().copy(), core.world.wheel, core.world.prm, core.world.push,
             core.world.diag, core.task.table, core.task.const, core.task.step_index,
             core.events.noise_std, core.events.push_window, core.events.push_force,
             core.u_prev, core.u_applied, core.clipped_total,
