@@ -84,14 +84,16 @@ def check_range(
     The message says which: not a number (with its type), or outside the range.
     """
     value = getattr(owner, name)
+    number = is_number(value)
+    if number and math.isfinite(value) and (value > low if low_open else value >= low) \
+            and value <= high:  # fmt: skip
+        return  # (the message below is built for a bad value only: resets check thousands)
     bracket = "(" if low_open else "["
     where = f"{type(owner).__name__}.{name} must be a finite number in {bracket}{low}, {high}]"
-    if not is_number(value):
+    if not number:
         raise ValueError(f"{where} (a Python float or int), got {value!r} of type "
                          f"{type(value).__name__}")  # fmt: skip
-    if not (math.isfinite(value) and (value > low if low_open else value >= low)
-            and value <= high):  # fmt: skip
-        raise ValueError(f"{where}, got {value!r}")
+    raise ValueError(f"{where}, got {value!r}")
 
 
 _Params = TypeVar("_Params", bound=Validated)
