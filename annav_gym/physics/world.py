@@ -154,6 +154,7 @@ class DiffDriveWorld:
         self.collided = np.zeros(self.n, dtype=bool)
         self._space: pymunk.Space | None = None
         self._bodies: list[pymunk.Body] = []
+        self._mirrored = False  # (a world without contacts: its mirror Space was handed out)
         if self.contacts:
             self._build_space()
             self._chassis = self.io.state
@@ -169,10 +170,12 @@ class DiffDriveWorld:
         self._shapes: dict[pymunk.Shape, int] = {}
         for k, prm in enumerate(self.params):
             body = pymunk.Body(prm.chassis.mass_kg, prm.chassis.yaw_inertia_kgm2)
-            shape = self._footprint(body, prm)
-            space.add(body, shape)
+            space.add(body)
+            if self.contacts:
+                shape = self._footprint(body, prm)
+                space.add(shape)
+                self._shapes[shape] = k
             self._bodies.append(body)
-            self._shapes[shape] = k
         for wall in self.walls:
             seg = pymunk.Segment(space.static_body, wall.a, wall.b, wall.radius_m)
             seg.collision_type = WALL_COLLISION_TYPE
@@ -189,20 +192,42 @@ class DiffDriveWorld:
 
     @property
     def space(self) -> pymunk.Space:
-        """The pymunk Space of a world with contacts (walls or ``collision_shapes``)."""
+        """The pymunk Space of the robots' chassis (bodies in robot order).
+
+        With contacts it steps the chassis. Without (no walls, ``collision_shapes=False``)
+        the kernel does, and this Space is a mirror, made at the first access: each access
+        writes the chassis as they are now into its bodies, and the poses and velocities
+        set on them before the world's next call are taken back then. Its bodies have no
+        shapes: nothing added to it can touch them (use ``collision_shapes=True``).
+        """
         if self._space is None:
-            raise ValueError(
-                "this DiffDriveWorld has no walls and collision_shapes=False, so it has no "
-                "pymunk Space (the kernel integrates its chassis); make it with "
-                "collision_shapes=True to add shapes"
-            )
-        return self._space
+            self._build_space()
+        if not self.contacts:
+            self._mirror_out()
+        return self._space  # type: ignore[return-value]
 
     @property
     def bodies(self) -> list[pymunk.Body]:
-        """The robots' pymunk bodies, in a world with contacts (see :attr:`space`)."""
+        """The robots' pymunk bodies (see :attr:`space`)."""
         _ = self.space
         return self._bodies
+
+    def _mirror_out(self) -> None:
+        set_angle, set_position, set_velocity, set_omega, *_ = _SETTERS
+        for body, prm, row in zip(self._bodies, self.params, self.chassis(), strict=True):
+            body.mass, body.moment = prm.chassis.mass_kg, prm.chassis.yaw_inertia_kgm2
+            th, x, y, vx, vy, om = (float(v) for v in row)
+            set_angle(body, th)
+            set_position(body, (x, y))
+            set_velocity(body, (vx, vy))
+            set_omega(body, om)
+        self._mirrored = True
+
+    def _reclaim(self) -> None:
+        """Take back what was set on the mirror's bodies (a world without contacts)."""
+        if self._mirrored:
+            self._mirrored = False
+            self._chassis[:] = self.io.read()[: self.n]
 
     # ---------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:
@@ -290,6 +315,7 @@ class DiffDriveWorld:
         """:meth:`reset` robots ``robots[j]`` to ``poses[j]`` (and ``velocities[j]``) at once."""
         set_angle, set_position, set_velocity, set_omega, set_force, set_torque = _SETTERS
         chassis = self._chassis
+        self._reclaim()
         for j, k in enumerate(robots):
             x, y, th = (float(v) for v in poses[j])
             v, w = (0.0, 0.0) if velocities is None else (float(u) for u in velocities[j])
@@ -315,7 +341,7 @@ class DiffDriveWorld:
             set_force(body, (0.0, 0.0))
             set_torque(body, 0.0)
             if self.walls:  # (space.step reindexes the rest before its collision query)
-                self.space.reindex_shapes_for_body(body)
+                self.space.reindex_shapes_for_body(body)  # (a world with contacts: no mirror)
         self.push[robots] = 0.0
         self.diag[robots] = 0.0
         self.collided[robots] = False
@@ -327,7 +353,10 @@ class DiffDriveWorld:
         SI, world frame, at the centre of mass; current after every step and reset. With
         contacts the rows after the first N are pymunk's other bodies (static).
         """
-        return self.io.read() if self.contacts else self._chassis
+        if self.contacts:
+            return self.io.read()
+        self._reclaim()
+        return self._chassis
 
     def step(
         self,
@@ -345,6 +374,7 @@ class DiffDriveWorld:
         """
         self.diag[:] = 0.0
         dt, force = self.physics_dt, self._force
+        self._reclaim()
         if not self.contacts and between is None:
             core.substeps(self._chassis, self.wheel, self.prm, volts, self.push, dt, force,
                           self.diag, n_substeps)  # fmt: skip

@@ -107,10 +107,29 @@ def test_a_kernel_world_pickles_mid_run_and_continues_alike():
     np.testing.assert_array_equal(w.wheel, clone.wheel)
 
 
-def test_a_world_without_contacts_has_no_space_and_says_so():
-    w = DiffDriveWorld(pioneer_like(), physics_dt=DT)
-    with pytest.raises(ValueError, match="collision_shapes=True"):
-        _ = w.space
-    with pytest.raises(ValueError, match="no pymunk Space"):
-        _ = w.bodies
-    assert DiffDriveWorld(pioneer_like(), physics_dt=DT, collision_shapes=True).space.bodies
+def test_the_mirror_space_reads_the_chassis_and_hands_edits_back():
+    """Without contacts ``space`` / ``bodies`` mirror the kernel's chassis: they read the
+    current state, and a pose or velocity set on a body is where the world goes on from,
+    exactly as in a world whose chassis pymunk steps."""
+    pymunk_world, kernel_world = _pair()
+    for _ in _drive([pymunk_world, kernel_world], 30, 4):
+        pass
+    for w in (pymunk_world, kernel_world):
+        assert len(w.space.bodies) == w.n
+        body = w.bodies[2]
+        np.testing.assert_array_equal(
+            (body.angle, *body.position, *body.velocity, body.angular_velocity),
+            w.chassis()[2],
+        )
+        w.bodies[2].position = (4.0, -1.0)
+        w.bodies[2].velocity = (0.3, 0.1)
+        w.bodies[5].angular_velocity = 0.7
+        np.testing.assert_array_equal(w.chassis()[2, 1:5], (4.0, -1.0, 0.3, 0.1))
+        for _ in range(40):
+            w.step(np.full((7, 2), 4.0), 2)
+    np.testing.assert_array_equal(
+        _bits(pymunk_world.chassis()[: pymunk_world.n]), _bits(kernel_world.chassis())
+    )
+    assert not kernel_world.space.shapes  # (the mirror's bodies have none)
+    kernel_world.reset(2, (0.0, 0.0, 0.0))  # a reset after an access wins over the mirror
+    assert tuple(kernel_world.bodies[2].position) == tuple(kernel_world.chassis()[2, 1:3])
