@@ -1,8 +1,8 @@
 """``TrackingCore``: N robots' physics, task and episode state, without Gymnasium.
 
 The single environment (:class:`~annav_gym.envs.tracking.TrackingEnv`, N = 1) and the
-vector environment (:class:`~annav_gym.vector.TrackingVectorEnv`, N robots in one pymunk
-Space) are both thin glue around this class, so robot ``i`` of the vector env runs the
+vector environment (:class:`~annav_gym.vector.TrackingVectorEnv`, N robots in one
+world) are both thin glue around this class, so robot ``i`` of the vector env runs the
 very same code as a single env. Per control step:
 
 1. due events per robot: scheduled parameter changes, pushes;

@@ -30,9 +30,10 @@ class TrackingEnv(RobotEnv):
 
     The robot of Dragoicea, Dumitrache and Constantin, *Adaptive neural control for
     mobile robots autonomous navigation*: a differential drive with two DC motors and a
-    caster, simulated with pymunk (rigid chassis, motor electrical and mechanical
-    dynamics with back-EMF and voltage saturation, friction-limited tyre traction,
-    collisions). The agent commands the two motor voltages and must make the axle
+    caster: a rigid chassis (pymunk's dynamics: stepped by pymunk when there are walls to
+    hit, else by the kernel with pymunk's update, to the bit), motor electrical and
+    mechanical dynamics with back-EMF and voltage saturation, friction-limited tyre
+    traction, collisions. The agent commands the two motor voltages and must make the axle
     midpoint follow a reference trajectory ``q_r(t) = [x_r, y_r, theta_r]`` whose
     velocities ``eta_r = [v_r, w_r]`` it sees.
 
@@ -127,6 +128,8 @@ class TrackingEnv(RobotEnv):
       every seed, with reference rows equal to ``trajectory.sample`` to rounding (about
       1e-15 relative), not bitwise. ``Tracking-v0`` (and so every benchmark record) is
       unchanged, bitwise.
+    * v0, 2026-12-23: without walls the kernel integrates the chassis (pymunk's update,
+      the same numbers to the bit): every episode unchanged, bitwise.
     """
 
     def __init__(
@@ -156,7 +159,7 @@ class TrackingEnv(RobotEnv):
 
     @property
     def world(self) -> Any:
-        """The pymunk world (:class:`~annav_gym.physics.DiffDriveWorld`)."""
+        """The physics world (:class:`~annav_gym.physics.DiffDriveWorld`)."""
         return self.core.world
 
     @property
