@@ -11,7 +11,9 @@ pymunk Space, which integrates them and resolves the contacts. A world without w
 without collision shapes has nothing a chassis could touch: there pymunk would only
 integrate free bodies, and the kernel does that itself (:func:`core.integrate_chassis`,
 the same floating-point operations as pymunk's ``space.step``, so the same numbers to the
-bit), with the chassis records in a numpy array and no pymunk call per step.
+bit), with the chassis records in a numpy array and no pymunk call per step, until
+someone asks for :attr:`DiffDriveWorld.space` or ``bodies``: from then on pymunk steps
+them, as live pymunk bodies (the same numbers again).
 """
 
 from __future__ import annotations
@@ -145,7 +147,7 @@ class DiffDriveWorld:
         self.walls = tuple(walls)
         self.collision_shapes = bool(collision_shapes)
         self.contacts = bool(self.walls) or self.collision_shapes
-        """Whether the chassis live in a pymunk Space (else the kernel integrates them)."""
+        """Whether the robots have shapes that walls or obstacles can touch."""
         self.prm = np.stack([derive_row(p, self.physics_dt) for p in self.params])
         self._derived: dict[int, RobotParams] = dict(enumerate(self.params))
         self.wheel = np.zeros((self.n, core.N_WHEEL))
@@ -154,14 +156,11 @@ class DiffDriveWorld:
         self.collided = np.zeros(self.n, dtype=bool)
         self._space: pymunk.Space | None = None
         self._bodies: list[pymunk.Body] = []
-        self._mirrored = False  # (a world without contacts: its mirror Space was handed out)
+        self._pymunk = self.contacts  # (pymunk steps the chassis, else the kernel does)
+        self._chassis = np.zeros((self.n, 6))
+        self._force = np.zeros((self.n, 3))
         if self.contacts:
             self._build_space()
-            self._chassis = self.io.state
-            self._force = self.io.force
-        else:
-            self._chassis = np.zeros((self.n, 6))
-            self._force = np.zeros((self.n, 3))
 
     def _build_space(self) -> None:
         space = self._space = pymunk.Space()
@@ -189,21 +188,21 @@ class DiffDriveWorld:
         order = list(memoryview(ids.int_buf()).cast("P"))[: self.n]
         if order != [b.id for b in self._bodies]:
             raise RuntimeError("pymunk body iteration order differs from insertion order")
+        self._force = self.io.force
 
     @property
     def space(self) -> pymunk.Space:
         """The pymunk Space of the robots' chassis (bodies in robot order).
 
-        With contacts it steps the chassis. Without (no walls, ``collision_shapes=False``)
-        the kernel does, and this Space is a mirror, made at the first access: each access
-        writes the chassis as they are now into its bodies, and the poses and velocities
-        set on them before the world's next call are taken back then. Its bodies have no
-        shapes: nothing added to it can touch them (use ``collision_shapes=True``).
+        In a world with contacts pymunk steps the chassis from the start. In one without
+        (no walls, ``collision_shapes=False``) the kernel steps them until the first
+        access of ``space`` or :attr:`bodies`, which builds the Space, puts the chassis
+        into its bodies and leaves the stepping to pymunk from then on (the same numbers:
+        the kernel's update is pymunk's), so the bodies are live. They have no shapes:
+        nothing added to the Space can touch them (use ``collision_shapes=True``).
         """
         if self._space is None:
-            self._build_space()
-        if not self.contacts:
-            self._mirror_out()
+            self._hand_over()
         return self._space  # type: ignore[return-value]
 
     @property
@@ -212,22 +211,17 @@ class DiffDriveWorld:
         _ = self.space
         return self._bodies
 
-    def _mirror_out(self) -> None:
+    def _hand_over(self) -> None:
+        """Build the Space of a world without contacts and let pymunk step the chassis."""
+        rows = self._chassis.copy()
+        self._build_space()
         set_angle, set_position, set_velocity, set_omega, *_ = _SETTERS
-        for body, prm, row in zip(self._bodies, self.params, self.chassis(), strict=True):
-            body.mass, body.moment = prm.chassis.mass_kg, prm.chassis.yaw_inertia_kgm2
-            th, x, y, vx, vy, om = (float(v) for v in row)
+        for body, (th, x, y, vx, vy, om) in zip(self._bodies, rows.tolist(), strict=True):
             set_angle(body, th)
             set_position(body, (x, y))
             set_velocity(body, (vx, vy))
             set_omega(body, om)
-        self._mirrored = True
-
-    def _reclaim(self) -> None:
-        """Take back what was set on the mirror's bodies (a world without contacts)."""
-        if self._mirrored:
-            self._mirrored = False
-            self._chassis[:] = self.io.read()[: self.n]
+        self._pymunk = True
 
     # ---------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:
@@ -237,7 +231,7 @@ class DiffDriveWorld:
             "physics_dt": self.physics_dt,
             "walls": self.walls,
             "collision_shapes": self.collision_shapes,
-            "chassis": self.chassis()[: self.n].copy(),
+            "chassis": self.chassis().copy(),
             "wheel": self.wheel,
             "diag": self.diag,
             "push": self.push,
@@ -250,10 +244,13 @@ class DiffDriveWorld:
             state["params"],
             physics_dt=state["physics_dt"],
             walls=state["walls"],
-            collision_shapes=state["collision_shapes"],
+            collision_shapes=state.get("collision_shapes", False),
         )
-        chassis = state["chassis"]
-        if self.contacts:
+        if "chassis" in state:
+            chassis = state["chassis"]
+        else:  # (pickled before the kernel stepped chassis: one tuple per pymunk body)
+            chassis = [(a, *p, *v, w) for p, a, v, w in state["bodies"]]
+        if self._pymunk:
             for body, row in zip(self._bodies, chassis, strict=True):
                 th, x, y, vx, vy, om = (float(v) for v in row)
                 body.position, body.angle, body.velocity = (x, y), th, (vx, vy)
@@ -289,7 +286,7 @@ class DiffDriveWorld:
         if params is self.params[k]:
             return  # (the same robot again, as every reset of a fixed-parameter env)
         self.params[k] = params
-        if self.contacts:
+        if self._pymunk:
             body = self._bodies[k]
             body.mass = params.chassis.mass_kg
             body.moment = params.chassis.yaw_inertia_kgm2
@@ -315,7 +312,6 @@ class DiffDriveWorld:
         """:meth:`reset` robots ``robots[j]`` to ``poses[j]`` (and ``velocities[j]``) at once."""
         set_angle, set_position, set_velocity, set_omega, set_force, set_torque = _SETTERS
         chassis = self._chassis
-        self._reclaim()
         for j, k in enumerate(robots):
             x, y, th = (float(v) for v in poses[j])
             v, w = (0.0, 0.0) if velocities is None else (float(u) for u in velocities[j])
@@ -327,11 +323,10 @@ class DiffDriveWorld:
             vel = (v * c + w * s * axle_x, v * s - w * c * axle_x)
             r, b = prm.wheel.radius_m, 0.5 * prm.wheel.track_m
             self.wheel[k] = ((v - w * b) / r, (v + w * b) / r, 0.0, 0.0)
-            if not self.contacts:
-                # what cpBodySetPosition stores: its rotated centre of gravity (0, 0), a
-                # signed zero, plus the position (it only ever turns a -0.0 into 0.0)
-                zero = c * 0.0 + -s * 0.0
-                chassis[k] = (th, zero + com[0], zero + com[1], vel[0], vel[1], w)
+            if not self._pymunk:
+                # what pymunk reports after cpBodySetPosition: the position, read back
+                # through the body's transform, which never gives -0.0 (0.0 + turns it)
+                chassis[k] = (th, com[0] + 0.0, com[1] + 0.0, vel[0], vel[1], w)
                 continue
             body = self._bodies[k]
             set_angle(body, th)
@@ -341,22 +336,18 @@ class DiffDriveWorld:
             set_force(body, (0.0, 0.0))
             set_torque(body, 0.0)
             if self.walls:  # (space.step reindexes the rest before its collision query)
-                self.space.reindex_shapes_for_body(body)  # (a world with contacts: no mirror)
+                self.space.reindex_shapes_for_body(body)
         self.push[robots] = 0.0
         self.diag[robots] = 0.0
         self.collided[robots] = False
 
     # ---------------------------------------------------------------- stepping
     def chassis(self) -> np.ndarray:
-        """(N_total, 6) chassis records ``[angle, x, y, vx, vy, omega]``, a shared view.
+        """(N, 6) chassis records ``[angle, x, y, vx, vy, omega]``, a shared view.
 
-        SI, world frame, at the centre of mass; current after every step and reset. With
-        contacts the rows after the first N are pymunk's other bodies (static).
+        SI, world frame, at the centre of mass; current after every step and reset.
         """
-        if self.contacts:
-            return self.io.read()
-        self._reclaim()
-        return self._chassis
+        return self.io.read()[: self.n] if self._pymunk else self._chassis
 
     def step(
         self,
@@ -374,20 +365,19 @@ class DiffDriveWorld:
         """
         self.diag[:] = 0.0
         dt, force = self.physics_dt, self._force
-        self._reclaim()
-        if not self.contacts and between is None:
+        if not self._pymunk and between is None:
             core.substeps(self._chassis, self.wheel, self.prm, volts, self.push, dt, force,
                           self.diag, n_substeps)  # fmt: skip
             return
         for j in range(n_substeps):
             if j and between is not None:
                 between(j * dt)
-            if not self.contacts:
+            if not self._pymunk:  # (checked each substep: ``between`` may hand over)
                 core.substep(self._chassis, self.wheel, self.prm, volts, self.push, dt, force,
                              self.diag, True)  # fmt: skip
                 continue
-            core.substep(self.io.read(), self.wheel, self.prm, volts, self.push, dt, force,
-                         self.diag)  # fmt: skip
+            core.substep(self.io.read(), self.wheel, self.prm, volts, self.push, dt,
+                         self._force, self.diag)  # fmt: skip
             self.io.write_forces()
             self.space.step(dt)
 
@@ -403,7 +393,7 @@ class DiffDriveWorld:
 
     def kinetic_energy(self) -> np.ndarray:
         """(N,) kinetic energy of chassis and spinning wheels/rotors [J]."""
-        st = self.chassis()[: self.n]
+        st = self.chassis()
         m, inertia = self.prm[:, core.P["mass"]], self.prm[:, core.P["inertia"]]
         j_w = self.prm[:, core.P["j_w"]]
         v2 = st[:, core.B_VX] ** 2 + st[:, core.B_VY] ** 2

@@ -1,6 +1,6 @@
 """``TrackingVectorEnv``: N tracking robots in one world, one batched step.
 
-The robots share a Space but never collide with each other; each has its own reference,
+The robots share one world but never collide with each other; each has its own reference,
 perturbations, random generator and episode clock. Robot ``i`` runs exactly the code of a
 single :class:`~annav_gym.envs.TrackingEnv` (both drive a
 :class:`~annav_gym.envs.core.TrackingCore`), so with ``reset(seed=s)`` robot ``i``

@@ -73,7 +73,7 @@ def _drive(worlds, steps, seed, substeps=2):
 def test_kernel_chassis_equal_pymunk_bitwise(seed):
     pymunk_world, kernel_world = _pair()
     for _ in _drive([pymunk_world, kernel_world], 300, seed):
-        a, b = pymunk_world.chassis()[: pymunk_world.n], kernel_world.chassis()
+        a, b = pymunk_world.chassis(), kernel_world.chassis()
         np.testing.assert_array_equal(_bits(a), _bits(b))
     np.testing.assert_array_equal(_bits(pymunk_world.wheel), _bits(kernel_world.wheel))
     np.testing.assert_array_equal(_bits(pymunk_world.diag), _bits(kernel_world.diag))
@@ -95,9 +95,7 @@ def test_substeps_in_one_call_equal_one_call_each():
 
 def test_a_kernel_world_pickles_mid_run_and_continues_alike():
     w = DiffDriveWorld(_robots(), physics_dt=DT)
-    steps = _drive([w], 40, 3)
-    for _ in steps:
-        pass
+    list(_drive([w], 40, 3))
     clone = pickle.loads(pickle.dumps(w))
     volts = np.full((7, 2), 5.0)
     for world in (w, clone):
@@ -107,29 +105,67 @@ def test_a_kernel_world_pickles_mid_run_and_continues_alike():
     np.testing.assert_array_equal(w.wheel, clone.wheel)
 
 
-def test_the_mirror_space_reads_the_chassis_and_hands_edits_back():
-    """Without contacts ``space`` / ``bodies`` mirror the kernel's chassis: they read the
-    current state, and a pose or velocity set on a body is where the world goes on from,
-    exactly as in a world whose chassis pymunk steps."""
+def test_asking_for_the_space_hands_the_chassis_to_pymunk_with_the_same_numbers():
+    """Without contacts the first ``space`` / ``bodies`` access hands the chassis to
+    pymunk: the bodies are live from then on (kept references too), and the numbers stay
+    those of a world that pymunk stepped from the start, also when the access happens in
+    a between-substeps hook."""
     pymunk_world, kernel_world = _pair()
-    for _ in _drive([pymunk_world, kernel_world], 30, 4):
-        pass
+    list(_drive([pymunk_world, kernel_world], 30, 4))
+    assert not kernel_world.space.shapes  # (the handed-over bodies have no shapes)
     for w in (pymunk_world, kernel_world):
-        assert len(w.space.bodies) == w.n
-        body = w.bodies[2]
+        body = w.bodies[2]  # kept, edited only after steps
         np.testing.assert_array_equal(
             (body.angle, *body.position, *body.velocity, body.angular_velocity),
             w.chassis()[2],
         )
-        w.bodies[2].position = (4.0, -1.0)
-        w.bodies[2].velocity = (0.3, 0.1)
+        for _ in range(10):
+            w.step(np.full((7, 2), 4.0), 2)
+        body.position, body.velocity = (4.0, -1.0), (0.3, 0.1)
         w.bodies[5].angular_velocity = 0.7
         np.testing.assert_array_equal(w.chassis()[2, 1:5], (4.0, -1.0, 0.3, 0.1))
         for _ in range(40):
             w.step(np.full((7, 2), 4.0), 2)
     np.testing.assert_array_equal(
-        _bits(pymunk_world.chassis()[: pymunk_world.n]), _bits(kernel_world.chassis())
+        _bits(pymunk_world.chassis()), _bits(kernel_world.chassis())
     )
-    assert not kernel_world.space.shapes  # (the mirror's bodies have none)
-    kernel_world.reset(2, (0.0, 0.0, 0.0))  # a reset after an access wins over the mirror
-    assert tuple(kernel_world.bodies[2].position) == tuple(kernel_world.chassis()[2, 1:3])
+    np.testing.assert_array_equal(_bits(pymunk_world.wheel), _bits(kernel_world.wheel))
+
+    hooked, plain = (
+        DiffDriveWorld(_robots(), physics_dt=DT),
+        DiffDriveWorld(_robots(), physics_dt=DT),
+    )
+    for w in (hooked, plain):
+        w.reset_many(range(7), [(0.0, 0.0, 0.5)] * 7)
+    seen = []
+    hooked.step(np.full((7, 2), 6.0), 4, lambda offset_s: seen.append(hooked.bodies[0].angle))
+    plain.step(np.full((7, 2), 6.0), 4)
+    assert len(seen) == 3 and hooked.contacts is False
+    np.testing.assert_array_equal(_bits(hooked.chassis()), _bits(plain.chassis()))
+
+
+def test_a_reset_position_reads_as_pymunk_reports_it():
+    """pymunk reads a position back through the body's transform, never as -0.0."""
+    p = pioneer_like()
+    centred = replace(p, chassis=replace(p.chassis, com_offset_m=0.0))
+    worlds = [DiffDriveWorld(centred, physics_dt=DT, collision_shapes=True),
+              DiffDriveWorld(centred, physics_dt=DT)]  # fmt: skip
+    for pose in [(-0.0, 0.0, 2.5), (0.0, -0.0, -2.0), (-0.0, -0.0, 0.0), (-0.0, 0.0, 3.14)]:
+        rows = []
+        for w in worlds:
+            w.reset(0, pose)
+            rows.append(w.chassis()[0].copy())
+        np.testing.assert_array_equal(_bits(rows[0]), _bits(rows[1]))
+
+
+def test_a_world_pickled_in_the_old_format_loads():
+    """Worlds pickled before the kernel stepped the chassis stored one tuple per body."""
+    w = DiffDriveWorld(_robots(), physics_dt=DT)
+    list(_drive([w], 20, 5))
+    state = w.__getstate__()
+    rows = state.pop("chassis")
+    state["bodies"] = [((x, y), th, (vx, vy), om) for th, x, y, vx, vy, om in rows.tolist()]
+    state.pop("collision_shapes")
+    old = DiffDriveWorld.__new__(DiffDriveWorld)
+    old.__setstate__(state)
+    np.testing.assert_array_equal(old.chassis(), w.chassis())
