@@ -126,9 +126,7 @@ def test_asking_for_the_space_hands_the_chassis_to_pymunk_with_the_same_numbers(
         np.testing.assert_array_equal(w.chassis()[2, 1:5], (4.0, -1.0, 0.3, 0.1))
         for _ in range(40):
             w.step(np.full((7, 2), 4.0), 2)
-    np.testing.assert_array_equal(
-        _bits(pymunk_world.chassis()), _bits(kernel_world.chassis())
-    )
+    np.testing.assert_array_equal(_bits(pymunk_world.chassis()), _bits(kernel_world.chassis()))
     np.testing.assert_array_equal(_bits(pymunk_world.wheel), _bits(kernel_world.wheel))
 
     hooked, plain = (
