@@ -4,9 +4,14 @@ A world without walls and collision shapes integrates its chassis in the kernel
 (:func:`annav_gym.physics.core.integrate_chassis`) instead of a pymunk Space. With
 ``collision_shapes=True`` and no walls the same robots stay in pymunk, where their shapes
 never touch (one filter group): the reference for every number below.
+
+The equality to the bit needs pymunk's C code to round as the kernel does: on x86-64 its
+wheels use no fused multiply-adds. Elsewhere (aarch64 compilers fuse them by default) the
+comparisons with pymunk are skipped, not loosened.
 """
 
 import pickle
+import platform
 from dataclasses import replace
 
 import numpy as np
@@ -17,6 +22,10 @@ from annav_gym.physics import DiffDriveWorld
 from annav_gym.presets import pioneer_like
 
 DT = 0.01
+AGAINST_PYMUNK = pytest.mark.skipif(
+    platform.machine().lower() not in {"x86_64", "amd64"},
+    reason="bitwise equality with pymunk is established on x86-64 only (FMA contraction)",
+)
 
 
 def _robots():
@@ -69,6 +78,7 @@ def _drive(worlds, steps, seed, substeps=2):
         yield k
 
 
+@AGAINST_PYMUNK
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_kernel_chassis_equal_pymunk_bitwise(seed):
     pymunk_world, kernel_world = _pair()
@@ -105,6 +115,7 @@ def test_a_kernel_world_pickles_mid_run_and_continues_alike():
     np.testing.assert_array_equal(w.wheel, clone.wheel)
 
 
+@AGAINST_PYMUNK
 def test_asking_for_the_space_hands_the_chassis_to_pymunk_with_the_same_numbers():
     """Without contacts the first ``space`` / ``bodies`` access hands the chassis to
     pymunk: the bodies are live from then on (kept references too), and the numbers stay
@@ -142,6 +153,7 @@ def test_asking_for_the_space_hands_the_chassis_to_pymunk_with_the_same_numbers(
     np.testing.assert_array_equal(_bits(hooked.chassis()), _bits(plain.chassis()))
 
 
+@AGAINST_PYMUNK
 def test_a_reset_position_reads_as_pymunk_reports_it():
     """pymunk reads a position back through the body's transform, never as -0.0."""
     p = pioneer_like()
