@@ -3,6 +3,10 @@
 Workers die with their parent: each worker asks the kernel for SIGKILL when its parent
 dies (``prctl(PR_SET_PDEATHSIG)`` on Linux; elsewhere a watchdog thread exits when the
 parent is gone), so killing ``annav-bench`` (SIGKILL, SIGTERM, SIGINT) leaves no orphan.
+Workers ignore SIGINT: a Ctrl+C (sent to the whole process group) is the parent's to
+handle, and the parent ends the workers, abandoning the calls in flight. A worker
+interrupted mid-call could otherwise be left blocked on the pool's queue, and the
+parent would then hang at exit joining it.
 A worker that dies mid-call (killed, out of memory, ``os._exit``) breaks the pool: the
 calls in flight run again in a new pool, each at most ``max_retries`` more times.
 """
@@ -25,7 +29,8 @@ R = TypeVar("R")
 
 
 def _die_with_parent(parent: int) -> None:
-    """Worker initializer: end this process when ``parent`` ends."""
+    """Worker initializer: end this process when ``parent`` ends; leave SIGINT to it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -43,6 +48,18 @@ def _die_with_parent(parent: int) -> None:
                 os._exit(1)
 
     threading.Thread(target=watch, daemon=True, name="annav-parent-watch").start()
+
+
+def _end_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate ``pool``'s workers now (the run is being abandoned: Ctrl+C, an error).
+
+    ``shutdown`` alone would wait for the calls in flight, an episode of minutes for a
+    slow agent. The worker processes are the executor's private ``_processes``; on an
+    executor without it this does nothing and ``shutdown`` waits.
+    """
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        if process.is_alive():
+            process.terminate()
 
 
 class LocalBackend:
@@ -126,6 +143,7 @@ class LocalBackend:
                 except BaseException:
                     for future in pending:
                         future.cancel()
+                    _end_workers(pool)
                     pool.shutdown(wait=False, cancel_futures=True)
                     raise
                 lost += pending.values()  # queued in the broken pool: never ran, or died

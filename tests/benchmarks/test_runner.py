@@ -16,7 +16,9 @@ from benchmarks.run import runner
 from benchmarks.scenarios import Scenario
 
 ARGS = ["run", "--agents", "pid", "ideal", "--scenarios", "nominal-line", "nominal-circle",
-        "--seeds", "0-2", "--quick", "--workers", "2", "--no-plots"]  # fmt: skip
+        "--seeds", "0-9", "--quick", "--workers", "2", "--no-plots"]  # fmt: skip
+"""40 short episodes: the kill after 3 must land while most are still to run (12 once
+finished before a SIGINT took effect, when the env got faster)."""
 
 
 def records(run_dir: Path) -> dict:
