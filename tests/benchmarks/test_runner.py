@@ -32,11 +32,16 @@ def records(run_dir: Path) -> dict:
     return out
 
 
+def _default_sigint() -> None:
+    """In the child: SIGINT as at a terminal (a shell's background job ignores it, and
+    Python keeps an inherited SIG_IGN, so the run would never see the Ctrl+C)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def bench(out: Path, *extra: str) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "benchmarks", *ARGS, "--out", str(out), *extra]
-    return subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
-    )
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True, preexec_fn=_default_sigint)  # fmt: skip
 
 
 def interrupt_after(proc: subprocess.Popen, n_done: int, sig: int) -> None:
