@@ -213,10 +213,10 @@ class DiffDriveWorld:
 
     def _hand_over(self) -> None:
         """Build the Space of a world without contacts and let pymunk step the chassis."""
-        rows = self._chassis.copy()
         self._build_space()
         set_angle, set_position, set_velocity, set_omega, *_ = _SETTERS
-        for body, (th, x, y, vx, vy, om) in zip(self._bodies, rows.tolist(), strict=True):
+        rows = self._chassis.tolist()
+        for body, (th, x, y, vx, vy, om) in zip(self._bodies, rows, strict=True):
             set_angle(body, th)
             set_position(body, (x, y))
             set_velocity(body, (vx, vy))
@@ -364,17 +364,17 @@ class DiffDriveWorld:
                 first one started [s] (it may change :attr:`push`).
         """
         self.diag[:] = 0.0
-        dt, force = self.physics_dt, self._force
+        dt = self.physics_dt
         if not self._pymunk and between is None:
-            core.substeps(self._chassis, self.wheel, self.prm, volts, self.push, dt, force,
-                          self.diag, n_substeps)  # fmt: skip
+            core.substeps(self._chassis, self.wheel, self.prm, volts, self.push, dt,
+                          self._force, self.diag, n_substeps)  # fmt: skip
             return
         for j in range(n_substeps):
             if j and between is not None:
                 between(j * dt)
             if not self._pymunk:  # (checked each substep: ``between`` may hand over)
-                core.substep(self._chassis, self.wheel, self.prm, volts, self.push, dt, force,
-                             self.diag, True)  # fmt: skip
+                core.substep(self._chassis, self.wheel, self.prm, volts, self.push, dt,
+                             self._force, self.diag, True)  # fmt: skip
                 continue
             core.substep(self.io.read(), self.wheel, self.prm, volts, self.push, dt,
                          self._force, self.diag)  # fmt: skip
