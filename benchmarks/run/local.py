@@ -4,9 +4,8 @@ Workers die with their parent: each worker asks the kernel for SIGKILL when its 
 dies (``prctl(PR_SET_PDEATHSIG)`` on Linux; elsewhere a watchdog thread exits when the
 parent is gone), so killing ``annav-bench`` (SIGKILL, SIGTERM, SIGINT) leaves no orphan.
 Workers ignore SIGINT: a Ctrl+C (sent to the whole process group) is the parent's to
-handle, and the parent ends the workers, abandoning the calls in flight. A worker
-interrupted mid-call could otherwise be left blocked on the pool's queue, and the
-parent would then hang at exit joining it.
+handle, and the parent ends the workers, abandoning the calls in flight (see
+:func:`_end_workers` for why that needs more than ``terminate``).
 A worker that dies mid-call (killed, out of memory, ``os._exit``) breaks the pool: the
 calls in flight run again in a new pool, each at most ``max_retries`` more times.
 """
@@ -54,12 +53,21 @@ def _end_workers(pool: ProcessPoolExecutor) -> None:
     """Terminate ``pool``'s workers now (the run is being abandoned: Ctrl+C, an error).
 
     ``shutdown`` alone would wait for the calls in flight, an episode of minutes for a
-    slow agent. The worker processes are the executor's private ``_processes``; on an
-    executor without it this does nothing and ``shutdown`` waits.
+    slow agent. A worker terminated while it sends a result leaves the message cut
+    short, and the executor's manager thread would wait for the rest of it for ever
+    (the parent holds the pipe's write end too, so no end of file comes), hanging the
+    interpreter's exit, which joins that thread. So the parent's write end is closed:
+    once the workers are dead the read ends, the pool breaks, and its thread exits.
+    The processes and the queue are the executor's private ``_processes`` and
+    ``_result_queue``; on an executor without them this does nothing and ``shutdown``
+    waits.
     """
     for process in list((getattr(pool, "_processes", None) or {}).values()):
         if process.is_alive():
             process.terminate()
+    writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+    if writer is not None:
+        writer.close()
 
 
 class LocalBackend:

@@ -57,6 +57,30 @@ def test_an_exception_of_the_function_ends_the_run():
         list(LocalBackend(workers=2).map_unordered(fail, [1, 2, 3]))
 
 
+ABANDON = """
+import sys
+from benchmarks.run.local import LocalBackend
+
+def big(i):
+    return b"x" * 40_000_000  # sent in many writes: a worker ended mid-send cuts it
+
+try:
+    for _ in LocalBackend(workers=2).map_unordered(big, list(range(8))):
+        raise RuntimeError("the consumer fails")
+except RuntimeError:
+    print("abandoned", file=sys.stderr)
+"""
+
+
+def test_abandoning_a_run_mid_result_lets_the_process_exit():
+    """Ending the workers while one sends a result must not hang the exit (the pool's
+    thread waited for the rest of a cut message for ever: 5 of 5 runs before the fix)."""
+    import subprocess
+
+    done = subprocess.run([sys.executable, "-c", ABANDON], capture_output=True, timeout=120)
+    assert done.returncode == 0 and b"abandoned" in done.stderr, done.stderr.decode()[-2000:]
+
+
 def test_a_run_whose_worker_dies_has_every_record_once(tmp_path, reference):
     backend = DyingBackend(LocalBackend(workers=2), tmp_path / "died")
     out = tmp_path / "run"
