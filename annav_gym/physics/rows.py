@@ -64,9 +64,7 @@ def derive_row(params: RobotParams, dt: float) -> np.ndarray:
     b, arm, drag = values["half_track"], values["caster_arm"], values["caster_drag"]
     values["inv_mass"], values["inv_inertia"] = 1.0 / values["mass"], 1.0 / values["inertia"]
     values["inv_radius"], values["caster_ay"] = 1.0 / r, b / (arm * r)
-    values["caster_reach"] = (
-        values["tau_c"] * dt + 0.5 * r * (1.0 + abs(arm) / b) * (drag * dt)
-    )
+    values["caster_reach"] = values["tau_c"] * dt + 0.5 * r * (1.0 + abs(arm) / b) * (drag * dt)
     gain, eta = values["torque_gain"], values["eta"]
     values["gain_motoring"], values["gain_generating"] = gain * eta, gain / eta
     if len(values) != N_PARAMS:
