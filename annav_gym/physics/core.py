@@ -37,9 +37,6 @@ PARAM_FIELDS = (
     "resistance", "inductance", "emf_gain", "torque_gain", "eta", "phi", "phi2", "decay",
     "i_max", "j_w", "theta", "b_visc", "tau_c", "caster_drag", "caster_eps_x",
     "caster_eps_y", "traction_max",
-    # derived from the columns above, for the kernel not to divide again every substep
-    "inv_mass", "inv_inertia", "inv_radius", "caster_ay", "caster_reach", "gain_motoring",
-    "gain_generating",
 )  # fmt: skip
 """Columns of the per-robot parameter row (SI units, see :mod:`annav_gym.physics.rows`)."""
 P = {name: i for i, name in enumerate(PARAM_FIELDS)}
@@ -52,9 +49,6 @@ _I_MAX, _J_W, _B_VISC, _TAU_C = P["i_max"], P["j_w"], P["b_visc"], P["tau_c"]
 _THETA = P["theta"]
 _CASTER_DRAG, _TRACTION = P["caster_drag"], P["traction_max"]
 _CASTER_EPS_X, _CASTER_EPS_Y = P["caster_eps_x"], P["caster_eps_y"]
-_INV_MASS, _INV_INERTIA, _INV_RADIUS = P["inv_mass"], P["inv_inertia"], P["inv_radius"]
-_CASTER_AY, _CASTER_REACH = P["caster_ay"], P["caster_reach"]
-_GAIN_M, _GAIN_G = P["gain_motoring"], P["gain_generating"]
 
 WHEEL_FIELDS = ("omega_l", "omega_r", "current_l", "current_r")
 """Columns of the wheel state: wheel speeds [rad/s] and armature currents [A]."""
@@ -106,7 +100,7 @@ def mode_of(currents: tuple[float, float], w: float, p: np.ndarray) -> tuple[boo
 @numba.njit(cache=True, inline="always")
 def gear_gain(generating: bool, p: np.ndarray) -> float:
     """Wheel torque per ampere, ``G Kt eta_g`` or ``G Kt / eta_g`` [N m/A]."""
-    return p[_GAIN_G] if generating else p[_GAIN_M]
+    return p[_TORQUE] / p[_ETA] if generating else p[_TORQUE] * p[_ETA]
 
 
 @numba.njit(cache=True, inline="always")
@@ -397,10 +391,10 @@ def substep(
         px, py, pt = c * push[i, 0] + s * push[i, 1], -s * push[i, 0] + c * push[i, 1], push[i, 2]
         # rolling: caster velocity J_c w and caster impulse C = A (generalised impulse),
         # A = J_c^-T; the caster adds at most |J_c^T C| <= (r / 2)(1 + |arm| / b) D dt
-        a_x, a_y = p[_INV_RADIUS], p[_CASTER_AY]
+        a_x, a_y = 1.0 / r, b / (p[_CASTER_ARM] * r)
         c_max = p[_CASTER_DRAG] * dt
-        reach = p[_CASTER_REACH]
-        im, ii = p[_INV_MASS], p[_INV_INERTIA]
+        reach = t_c + 0.5 * r * (1.0 + abs(p[_CASTER_ARM]) / b) * c_max
+        im, ii = 1.0 / mass, 1.0 / inertia
         q1, q2, q3 = im + b * b * ii, im - b * b * ii, axle_x * b * ii
 
         gen, lim_l = mode_of(unlimited_current(w0_l, i0_l, u_l, p), w0_l, p)

@@ -59,14 +59,6 @@ def derive_row(params: RobotParams, dt: float) -> np.ndarray:
     ) * values["emf_gain"] / m.resistance_ohm + m.viscous_friction_nms
     j_w = values["j_w"]
     values["theta"] = 0.5 if j_w >= 0.5 * d_max * dt else 1.0 - j_w / (d_max * dt)
-    # the kernel's constants of a row, computed as it would (the same operations on the
-    # same doubles: the same bits); the reach needs the row's dt, as eps and phi do
-    b, arm, drag = values["half_track"], values["caster_arm"], values["caster_drag"]
-    values["inv_mass"], values["inv_inertia"] = 1.0 / values["mass"], 1.0 / values["inertia"]
-    values["inv_radius"], values["caster_ay"] = 1.0 / r, b / (arm * r)
-    values["caster_reach"] = values["tau_c"] * dt + 0.5 * r * (1.0 + abs(arm) / b) * (drag * dt)
-    gain, eta = values["torque_gain"], values["eta"]
-    values["gain_motoring"], values["gain_generating"] = gain * eta, gain / eta
     if len(values) != N_PARAMS:
         raise RuntimeError(f"derive_row sets {sorted(values)}, the kernel reads {PARAM_FIELDS}")
     return np.array([values[name] for name in PARAM_FIELDS])  # (one call, in kernel order)
