@@ -214,14 +214,18 @@ class DiffDriveWorld:
     def _hand_over(self) -> None:
         """Build the Space of a world without contacts and let pymunk step the chassis."""
         self._build_space()
+        self._set_bodies(self._chassis)
+        self._pymunk = True
+
+    def _set_bodies(self, chassis: Any) -> None:
+        """Write (N, 6) chassis records ``[angle, x, y, vx, vy, omega]`` into the bodies."""
         set_angle, set_position, set_velocity, set_omega, *_ = _SETTERS
-        rows = self._chassis.tolist()
+        rows = np.asarray(chassis, dtype=np.float64).tolist()
         for body, (th, x, y, vx, vy, om) in zip(self._bodies, rows, strict=True):
             set_angle(body, th)
             set_position(body, (x, y))
             set_velocity(body, (vx, vy))
             set_omega(body, om)
-        self._pymunk = True
 
     # ---------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:
@@ -251,10 +255,7 @@ class DiffDriveWorld:
         else:  # (pickled before the kernel stepped chassis: one tuple per pymunk body)
             chassis = [(a, *p, *v, w) for p, a, v, w in state["bodies"]]
         if self._pymunk:
-            for body, row in zip(self._bodies, chassis, strict=True):
-                th, x, y, vx, vy, om = (float(v) for v in row)
-                body.position, body.angle, body.velocity = (x, y), th, (vx, vy)
-                body.angular_velocity = om
+            self._set_bodies(chassis)
         else:
             self._chassis[:] = chassis
         for name in ("wheel", "diag", "push", "collided"):

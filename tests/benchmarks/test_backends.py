@@ -1,5 +1,6 @@
 """Backends: the interface's contract, the local backend's retries, the registry, the CLI."""
 
+import subprocess
 import sys
 from functools import partial
 
@@ -75,8 +76,6 @@ except RuntimeError:
 def test_abandoning_a_run_mid_result_lets_the_process_exit():
     """Ending the workers while one sends a result must not hang the exit (the pool's
     thread waited for the rest of a cut message for ever: 5 of 5 runs before the fix)."""
-    import subprocess
-
     done = subprocess.run([sys.executable, "-c", ABANDON], capture_output=True, timeout=120)
     assert done.returncode == 0 and b"abandoned" in done.stderr, done.stderr.decode()[-2000:]
 
